@@ -1,0 +1,32 @@
+# Copyright (C) 2026 fsi_dlm developers
+#
+# This file is part of fsi_dlm
+#
+# SPDX-License-Identifier:    MIT
+"""Pure UFL forms of the DLM/FD channel-bar problem (installed as ``fsi_dlm.forms``).
+
+Nothing here calls ``dolfinx.fem.form``, PETSc or MPI: each function takes
+function spaces, coefficients and measures and returns ``ufl.Form`` objects.
+The distributed-multiplier coupling (the N_f, N_s, I and P blocks of eq. (29))
+is not a UFL form: it lives in :mod:`fsi_dlm.coupling`.
+"""
+
+from fsi_dlm.forms.fluid import inlet_traction, shear_rate, stokes_blocks
+from fsi_dlm.forms.solid import (
+    elasticity_blocks,
+    fluid_stress_on_solid,
+    prestress,
+    strain,
+    strain_components,
+)
+
+__all__ = [
+    "elasticity_blocks",
+    "fluid_stress_on_solid",
+    "inlet_traction",
+    "prestress",
+    "shear_rate",
+    "stokes_blocks",
+    "strain",
+    "strain_components",
+]

@@ -1,0 +1,90 @@
+# Copyright (C) 2026 fsi_dlm developers
+#
+# This file is part of fsi_dlm
+#
+# SPDX-License-Identifier:    MIT
+"""Incompressible Hookean elasticity of the solid, eqs. (26)-(27).
+
+``sigma_s = -p_s I + 2 mu eps(u_s)``, ``mu = E / 3`` (nu = 0.5). The forms are
+written on the reference (undeformed) configuration of the bar: linearised
+elasticity, as in the paper. The pseudo-time unknowns are increments; the
+stress already accumulated enters the right-hand side as a prestress.
+"""
+
+import ufl
+
+__all__ = [
+    "elasticity_blocks",
+    "fluid_stress_on_solid",
+    "prestress",
+    "strain",
+    "strain_components",
+]
+
+
+def strain(u: ufl.core.expr.Expr) -> ufl.core.expr.Expr:
+    """Infinitesimal strain ``eps(u) = sym(grad u)``."""
+    return ufl.sym(ufl.grad(u))
+
+
+def elasticity_blocks(
+    W: ufl.FunctionSpace, R: ufl.FunctionSpace, mu: ufl.core.expr.Expr
+) -> tuple[ufl.Form, ufl.Form, ufl.Form]:
+    """The solid blocks ``K_s``, ``G_s`` and ``G_s^T``.
+
+    Args:
+        W: Solid displacement space (vector Q1).
+        R: Solid pressure space (P0).
+        mu: Shear modulus ``E / 3`` (a ``fem.Constant``).
+
+    Returns:
+        ``(a_uu, a_up, a_pu)``: ``2 mu eps(u):eps(w) dx``, ``-p div(w) dx`` and
+        ``-q div(u) dx``.
+    """
+    u, w = ufl.TrialFunction(W), ufl.TestFunction(W)
+    p, q = ufl.TrialFunction(R), ufl.TestFunction(R)
+    a_uu = 2 * mu * ufl.inner(strain(u), strain(w)) * ufl.dx
+    a_up = -p * ufl.div(w) * ufl.dx
+    a_pu = -q * ufl.div(u) * ufl.dx
+    return a_uu, a_up, a_pu
+
+
+def prestress(
+    u0: ufl.core.expr.Expr, p0: ufl.core.expr.Expr, W: ufl.FunctionSpace, mu: ufl.core.expr.Expr
+) -> ufl.Form:
+    """Right-hand side carrying the stress accumulated in the solid.
+
+    Args:
+        u0: Total displacement reached so far.
+        p0: Total solid pressure reached so far.
+        W: Solid displacement space (test functions).
+        mu: Shear modulus.
+
+    Returns:
+        ``-(2 mu eps(u0):eps(w) - p0 div(w)) dx``: minus the internal force of
+        the accumulated stress, so that ``K u_inc + ... = prestress`` makes the
+        total state ``u0 + u_inc`` balance the multipliers.
+    """
+    w = ufl.TestFunction(W)
+    return -(2 * mu * ufl.inner(strain(u0), strain(w)) - p0 * ufl.div(w)) * ufl.dx
+
+
+def fluid_stress_on_solid(
+    v: ufl.core.expr.Expr, p: ufl.core.expr.Expr, w: ufl.core.expr.Expr, eta: ufl.core.expr.Expr
+) -> ufl.core.expr.Expr:
+    """Integrand of the I and P blocks of eq. (29): minus the fluid stress work.
+
+    ``-(sigma_f(v, p) : eps(w)) = p div(w) - 2 eta D(v) : eps(w)`` (eq. (26),
+    the bracketed term). The fluid fields live on the fluid mesh and the test
+    function on the solid mesh, so this integrand cannot be assembled by a
+    single-mesh form: :mod:`fsi_dlm.coupling` evaluates it at the solid's
+    quadrature points. It is given here so that the physics is written once,
+    and tests assemble it on a matching mesh to check the coupling.
+    """
+    return p * ufl.div(w) - 2 * eta * ufl.inner(strain(v), strain(w))
+
+
+def strain_components(u: ufl.core.expr.Expr) -> ufl.core.expr.Expr:
+    """``(eps11, eps22, eps12)`` of a displacement as a UFL vector."""
+    e = strain(u)
+    return ufl.as_vector([e[0, 0], e[1, 1], e[0, 1]])

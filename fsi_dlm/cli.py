@@ -1,0 +1,57 @@
+# Copyright (C) 2026 fsi_dlm developers
+#
+# This file is part of fsi_dlm
+#
+# SPDX-License-Identifier:    MIT
+"""Command line: ``python -m fsi_dlm <command> ...``.
+
+Each command lives in its own module, which provides
+``add_arguments(parser)`` and ``main(args) -> int``; this file only
+dispatches. Bad input raises :class:`fsi_dlm.config.ConfigError`, which is
+printed as one line (on rank 0) with exit code 2 and no traceback.
+"""
+
+import argparse
+import importlib
+import sys
+
+from mpi4py import MPI
+
+from fsi_dlm.config import ConfigError
+
+__all__ = ["COMMANDS", "main"]
+
+#: command name -> (module, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "run": ("fsi_dlm.run", "run the DLM/FD solver for one parameter set"),
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are ConfigErrors (one line, exit 2)."""
+
+    def error(self, message: str) -> None:  # noqa: D102
+        raise ConfigError(f"{self.prog}: {message}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser with every command's options."""
+    parser = _Parser(prog="fsi_dlm", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for name, (module, help_) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_, description=help_,
+                           formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        importlib.import_module(module).add_arguments(p)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse ``argv`` and run the command; returns the exit code."""
+    comm = MPI.COMM_WORLD
+    try:
+        args = build_parser().parse_args(argv)
+        return int(importlib.import_module(COMMANDS[args.command][0]).main(args) or 0)
+    except ConfigError as e:
+        if comm.rank == 0:
+            print(f"fsi_dlm: error: {e}", file=sys.stderr)
+        return 2

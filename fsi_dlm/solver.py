@@ -1,0 +1,410 @@
+# Copyright (C) 2026 fsi_dlm developers
+#
+# This file is part of fsi_dlm
+#
+# SPDX-License-Identifier:    MIT
+"""The DLM/FD solver: set-up, pseudo-time loop (section 4.3) and steady mode.
+
+Pseudo-time (the paper's algorithm, as read in PROBLEM.md): at each step the
+unknowns are the fluid velocity and pressure, the solid displacement and
+pressure *increments* and the multipliers; the constraint row is
+``N_f^T v = u_inc / dt`` at the current multiplier points and the solid row
+carries the accumulated stress as a prestress. After the solve the increment
+is added to the total, the multiplier points (and Gauss points) move with it
+and the coupling is rebuilt. Stop at ``t_c = |u_inc| / |u_inc^0| <= tol``.
+
+Steady mode solves the same fixed point directly: constraint ``N_f^T v = 0``,
+solid unknown the total displacement, then a few fixed-point passes that move
+the points to the deformed configuration until the displacement changes by
+less than ``tol`` (relative).
+"""
+
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from mpi4py import MPI
+from petsc4py import PETSc
+
+import numpy as np
+
+import basix.ufl
+import dolfinx.fem.petsc
+import ufl
+from dolfinx import default_scalar_type, fem
+from dolfinx import mesh as dmesh
+
+from fsi_dlm import assembly
+from fsi_dlm.config import Parameters
+from fsi_dlm.coupling import (
+    CollocationError,
+    MultiplierPoints,
+    SolidQuadrature,
+    collocation_coo,
+    fluid_stress_coo,
+)
+from fsi_dlm.forms import elasticity_blocks, inlet_traction, prestress, stokes_blocks
+from fsi_dlm.mesh import INLET, WALL, create_fluid_mesh, create_solid_mesh
+from fsi_dlm.timing import Timings
+
+__all__ = ["DLMSolver", "Result", "SolverError"]
+
+logger = logging.getLogger(__name__)
+
+
+class SolverError(RuntimeError):
+    """A numerical failure, described in words (``reason``) with what to change."""
+
+    def __init__(self, reason: str):
+        super().__init__(reason)
+        self.reason = reason
+
+
+@dataclass
+class Result:
+    """Outcome of :meth:`DLMSolver.run`."""
+
+    converged: bool
+    steps: int
+    tc: list[float] = field(default_factory=list)
+    reason: str = ""
+
+
+class DLMSolver:
+    """DLM/FD solver of the channel-bar problem for one parameter set.
+
+    Args:
+        params: Validated run parameters.
+        comm: Communicator both meshes are distributed over.
+        timings: Where to accumulate the time of each phase.
+        petsc_options: Extra PETSc options for the solver (prefix ``fsi_dlm_``),
+            e.g. ``{"mat_mumps_icntl_4": 2}``.
+
+    Attributes:
+        u: Total solid displacement (vector Q1 on the undeformed bar).
+        ps: Total solid pressure (P0).
+        v: Fluid velocity (vector Q2) of the last solve.
+        p: Fluid pressure (P1 discontinuous) of the last solve.
+        lam: Multipliers of the last solve, one vector per solid node (zero
+            where a node carries none).
+
+    Note:
+        Collective.
+    """
+
+    prefix = "fsi_dlm_"
+
+    def __init__(
+        self,
+        params: Parameters,
+        comm: MPI.Comm = MPI.COMM_WORLD,
+        timings: Timings | None = None,
+        petsc_options: dict[str, object] | None = None,
+    ):
+        self.params = params
+        self.comm = comm
+        self.timings = timings if timings is not None else Timings()
+        t = self.timings
+        with t.phase("mesh"):
+            self.fluid_mesh, self.facet_tags = create_fluid_mesh(comm, params)
+            self.solid_mesh = create_solid_mesh(comm, params)
+        fm, sm = self.fluid_mesh, self.solid_mesh
+        self.V = fem.functionspace(fm, ("Lagrange", 2, (2,)))
+        self.Q = fem.functionspace(fm, basix.ufl.element("DPC", fm.basix_cell(), 1))
+        self.W = fem.functionspace(sm, ("Lagrange", 1, (2,)))
+        self.R = fem.functionspace(sm, ("DG", 0))
+
+        self.eta = fem.Constant(fm, default_scalar_type(params.eta))
+        self.dp = fem.Constant(fm, default_scalar_type(params.dp))
+        self.mu = fem.Constant(sm, default_scalar_type(params.mu))
+
+        fdim = fm.topology.dim - 1
+        wall = self.facet_tags.find(WALL)
+        zero2 = np.zeros(2, dtype=default_scalar_type)
+        self.bcs_f = [fem.dirichletbc(zero2, fem.locate_dofs_topological(self.V, fdim, wall), self.V)]
+        (_, y0), _ = params.bar_box
+        base = dmesh.locate_entities_boundary(sm, fdim, lambda x: np.isclose(x[1], y0))
+        self.bcs_s = [fem.dirichletbc(zero2, fem.locate_dofs_topological(self.W, fdim, base), self.W)]
+
+        self.v, self.p = fem.Function(self.V, name="velocity"), fem.Function(self.Q, name="pressure")
+        self.u = fem.Function(self.W, name="displacement")
+        self.ps = fem.Function(self.R, name="solid_pressure")
+        self.du = fem.Function(self.W, name="displacement_increment")
+        self.dps = fem.Function(self.R, name="solid_pressure_increment")
+        self.lam = fem.Function(self.W, name="multiplier")
+
+        with t.phase("forms"):
+            ds = ufl.Measure("ds", domain=fm, subdomain_data=self.facet_tags)
+            a_vv, a_vp, a_pv = stokes_blocks(self.V, self.Q, self.eta)
+            a_uu, a_up, a_pu = elasticity_blocks(self.W, self.R, self.mu)
+            self._a = {k: fem.form(f) for k, f in dict(
+                vv=a_vv, vp=a_vp, pv=a_pv, uu=a_uu, up=a_up, pu=a_pu).items()}
+            self._L_v = fem.form(inlet_traction(self.V, self.dp, ds(INLET)))
+            self._L_u = fem.form(prestress(self.u, self.ps, self.W, self.mu))
+
+        with t.phase("assembly"):
+            a, bf, bs = self._a, self.bcs_f, self.bcs_s
+            self.K_f = assembly.assemble_block(a["vv"], bf, 1.0)
+            self.G_f = assembly.assemble_block(a["vp"], bf)
+            self.G_fT = assembly.assemble_block(a["pv"], bf)
+            self.K_s = assembly.assemble_block(a["uu"], bs, 1.0)
+            self.G_s = assembly.assemble_block(a["up"], bs)
+            self.G_sT = assembly.assemble_block(a["pu"], bs)
+            self.b_v = dolfinx.fem.petsc.assemble_vector(self._L_v)
+            self.b_v.ghostUpdate(PETSc.InsertMode.ADD, PETSc.ScatterMode.REVERSE)
+            dolfinx.fem.petsc.set_bc(self.b_v, bf)
+            self.b_u = assembly.zero_vector(self.W)
+            self._zeros = [assembly.zero_vector(V) for V in (self.Q, self.R, self.W)]
+
+        with t.phase("coupling"):
+            self.multipliers = MultiplierPoints(self.W, params.bar_box, params.distributed)
+            self.quadrature = SolidQuadrature(self.W, self.bcs_s) if params.fluid_stress else None
+            mask = self.multipliers.mask.astype(float)
+            nW = assembly.layout(self.W)
+            own = np.repeat(mask[: self.W.dofmap.index_map.size_local], 2)
+            self.N_s = assembly.diagonal_matrix(comm, -own, nW)  # the -N_s block
+            self.Z = assembly.diagonal_matrix(comm, 1.0 - own, nW)
+            self.N_sT_dt = assembly.diagonal_matrix(comm, -own / params.dt, nW)
+        self._coupling: dict[str, PETSc.Mat] = {}
+        self._coo_index: dict[str, tuple] = {}
+
+        self.ksp = PETSc.KSP().create(comm)
+        self.ksp.setOptionsPrefix(self.prefix)
+        opts = PETSc.Options()
+        defaults = {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
+        for k, val in {**defaults, **(petsc_options or {})}.items():
+            opts[self.prefix + k] = val
+        self.ksp.setFromOptions()
+        self._x = PETSc.Vec().createNest(
+            [f.x.petsc_vec for f in (self.v, self.p, self.du, self.dps, self.lam)], comm=comm
+        )
+        self.checked_collocation = False
+
+    # -- sizes -------------------------------------------------------------------------
+    def dofs(self) -> dict[str, int]:
+        """Global number of unknowns per field, and in all."""
+        d = {
+            name: assembly.layout(V)[1]
+            for name, V in (("fluid_velocity", self.V), ("fluid_pressure", self.Q),
+                            ("solid_displacement", self.W), ("solid_pressure", self.R))
+        }
+        d["multipliers"] = 2 * self.multipliers.size
+        d["multiplier_points"] = self.multipliers.size
+        d["total"] = sum(d[k] for k in ("fluid_velocity", "fluid_pressure", "solid_displacement",
+                                       "solid_pressure")) + d["solid_displacement"]
+        return d
+
+    # -- coupling ----------------------------------------------------------------------
+    def _coo_mat(self, name: str, coo, rows, cols) -> PETSc.Mat:
+        """Build (or refill, when the sparsity is unchanged everywhere) a coupling block."""
+        old = self._coo_index.get(name)
+        same = old is not None and np.array_equal(old[0], coo[0]) and np.array_equal(old[1], coo[1])
+        same = self.comm.allreduce(same, op=MPI.LAND)
+        A = self._coupling.get(name) if same else None
+        A = assembly.coo_matrix(self.comm, coo, rows, cols, A)
+        self._coupling[name], self._coo_index[name] = A, (coo[0], coo[1])
+        return A
+
+    def update_coupling(self) -> None:
+        """Rebuild ``N_f`` (and ``I``, ``P``) at the current multiplier and Gauss points.
+
+        Note:
+            Collective.
+        """
+        with self.timings.phase("coupling"):
+            lV, lQ, lW = (assembly.layout(S) for S in (self.V, self.Q, self.W))
+            x = self.multipliers.positions(self.u)
+            coo, _ = collocation_coo(self.V, self.bcs_f, x, self.multipliers.nodes)
+            self._coo_mat("N_f", coo, lV, lW)
+            self._coo_mat("N_fT", (coo[1], coo[0], coo[2]), lW, lV)
+            if self.quadrature is not None:
+                xq = self.quadrature.positions(self.u)
+                I, P = fluid_stress_coo(self.V, self.Q, self.bcs_f, self.quadrature, xq,
+                                        self.params.eta)
+                self._coo_mat("I", I, lW, lV)
+                self._coo_mat("P", P, lW, lQ)
+        if not self.checked_collocation:
+            self.check_collocation()
+            self.checked_collocation = True
+
+    def check_collocation(self) -> None:
+        """Refuse collocation points that the fluid velocity space cannot carry.
+
+        The constraint rows ``N_f^T`` must be linearly independent, or the
+        system is singular (the extreme form of the paper's locking, section
+        5.4). This factorises the small Gram matrix ``N_f^T N_f`` (one row per
+        multiplier) with MUMPS' null-pivot detection, before the big system.
+
+        Raises:
+            CollocationError: With the number of dependent constraints.
+
+        Note:
+            Collective.
+        """
+        with self.timings.phase("collocation check"):
+            NfT, Nf = self._coupling["N_fT"], self._coupling["N_f"]
+            M = NfT.matMult(Nf)
+            M.axpy(1.0, self.Z, structure=PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)
+            ksp = PETSc.KSP().create(self.comm)
+            ksp.setOperators(M)
+            ksp.setType("preonly")
+            pc = ksp.getPC()
+            pc.setType("cholesky")
+            pc.setFactorSolverType("mumps")
+            pc.setFactorSetUpSolverType()
+            F = pc.getFactorMatrix()
+            F.setMumpsIcntl(24, 1)  # null pivot detection
+            F.setMumpsCntl(3, 1e-10)  # relative threshold
+            pc.setUp()
+            nulls = F.getMumpsInfog(28)
+            ksp.destroy()
+            M.destroy()
+        if nulls > 0:
+            p = self.params
+            raise CollocationError(
+                f"collocation too dense: {nulls} of the {2 * self.multipliers.size} multiplier "
+                f"constraints at the solid nodes of S({p.solid[0]}x{p.solid[1]}) are linearly "
+                f"dependent on the Q2 velocity of F({p.fluid[0]}x{p.fluid[1]}), so the system is "
+                "singular (the paper's locking, section 5.4). Use a coarser solid mesh, a finer "
+                "fluid mesh, or the B set (multipliers on the boundary only)."
+            )
+        hs = min(self.params.bar_width / self.params.solid[0],
+                 self.params.bar_height / self.params.solid[1])
+        hf = min(self.params.length / self.params.fluid[0],
+                 self.params.height / self.params.fluid[1])
+        if hs < hf * (1 - 1e-12) and self.comm.rank == 0:
+            logger.warning(
+                "solid cells (%.3g) are smaller than fluid cells (%.3g): the paper reports "
+                "locking in this regime (section 5.4)", hs, hf)
+
+    # -- one linear solve --------------------------------------------------------------
+    def _matrix(self, steady: bool) -> PETSc.Mat:
+        c = self._coupling
+        blocks = [
+            [self.K_f, self.G_f, None, None, c["N_f"]],
+            [self.G_fT, None, None, None, None],
+            [c.get("I"), c.get("P"), self.K_s, self.G_s, self.N_s],
+            [None, None, self.G_sT, None, None],
+            [c["N_fT"], None, None if steady else self.N_sT_dt, None, self.Z],
+        ]
+        return assembly.nest_matrix(blocks, self.comm)
+
+    def solve(self, steady: bool) -> None:
+        """Assemble and solve the system at the current configuration.
+
+        The solution goes to ``v, p, du, dps, lam`` (in steady mode ``du, dps``
+        hold the total displacement and pressure).
+
+        Raises:
+            SolverError: If the factorisation fails or the solution is not finite.
+
+        Note:
+            Collective.
+        """
+        with self.timings.phase("assembly"):
+            with self.b_u.localForm() as loc:
+                loc.set(0.0)
+            if not steady:
+                dolfinx.fem.petsc.assemble_vector(self.b_u, self._L_u)
+                self.b_u.ghostUpdate(PETSc.InsertMode.ADD, PETSc.ScatterMode.REVERSE)
+                dolfinx.fem.petsc.set_bc(self.b_u, self.bcs_s)
+            zq, zr, zl = self._zeros
+            b = PETSc.Vec().createNest([self.b_v, zq, self.b_u, zr, zl], comm=self.comm)
+            A = self._matrix(steady)
+        with self.timings.phase("solve"):
+            self.ksp.setOperators(A)
+            self.ksp.solve(b, self._x)
+        reason = self.ksp.getConvergedReason()
+        A.destroy()
+        b.destroy()
+        if reason < 0:
+            raise SolverError(self._factor_failure(reason))
+        for f in (self.v, self.p, self.du, self.dps, self.lam):
+            f.x.scatter_forward()
+        norm = self._x.norm()
+        if not np.isfinite(norm):
+            raise SolverError(
+                "the solution contains NaN or Inf: the system is (nearly) singular or a parameter "
+                "is extreme; check E, eta, dt and the mesh sizes"
+            )
+
+    def _factor_failure(self, reason: int) -> str:
+        pc = self.ksp.getPC()
+        try:
+            F = pc.getFactorMatrix()
+            infog1, infog2 = F.getMumpsInfog(1), F.getMumpsInfog(2)
+        except PETSc.Error:
+            infog1 = infog2 = None
+        causes = {
+            -10: "the matrix is numerically singular (collocation too dense for the fluid mesh, "
+                 "or a multiplier at a pinned node)",
+            -9: "MUMPS ran out of its work space; raise mat_mumps_icntl_14",
+            -8: "MUMPS ran out of its work space; raise mat_mumps_icntl_14",
+            -13: "MUMPS could not allocate memory: the problem is too large for this machine",
+        }
+        cause = causes.get(infog1, "see the MUMPS manual for this INFOG(1) code")
+        return (f"the linear solve failed (KSP reason {reason}, MUMPS INFOG(1) = {infog1}, "
+                f"INFOG(2) = {infog2}): {cause}")
+
+    # -- the loops ---------------------------------------------------------------------
+    def run(self, on_step: Callable[["DLMSolver", int, float], None] | None = None,
+            state: dict | None = None) -> Result:
+        """Run pseudo-time stepping (or the steady passes) to convergence.
+
+        Args:
+            on_step: Called after every step with ``(solver, step, tc)``.
+            state: Loop state from a checkpoint (``step``, ``tc``, ``ref_norm``)
+                to continue from; the totals ``u``, ``ps`` must already be loaded.
+
+        Returns:
+            The outcome; on failure ``converged`` is False and ``reason`` says why.
+
+        Note:
+            Collective.
+        """
+        p = self.params
+        steady = p.steady
+        tcs: list[float] = list(state["tc"]) if state else []
+        ref_norm = state.get("ref_norm") if state else None
+        step = int(state["step"]) if state else 0
+        self.ref_norm = ref_norm
+        while step < p.max_steps:
+            t0 = time.perf_counter()
+            self.update_coupling()
+            self.solve(steady)
+            if steady:
+                diff = self.du.x.petsc_vec.copy()
+                diff.axpy(-1.0, self.u.x.petsc_vec)
+                change = diff.norm()
+                diff.destroy()
+                self.du.x.petsc_vec.copy(self.u.x.petsc_vec)
+                self.dps.x.petsc_vec.copy(self.ps.x.petsc_vec)
+            else:
+                change = self.du.x.petsc_vec.norm()
+                self.u.x.petsc_vec.axpy(1.0, self.du.x.petsc_vec)
+                self.ps.x.petsc_vec.axpy(1.0, self.dps.x.petsc_vec)
+            self.u.x.scatter_forward()
+            self.ps.x.scatter_forward()
+            if ref_norm is None:
+                ref_norm = change if change > 0 else 1.0
+                self.ref_norm = ref_norm
+            tc = change / ref_norm
+            tcs.append(tc)
+            step += 1
+            self.step = step
+            if self.comm.rank == 0:
+                logger.info("%s %4d  t_c = %.3e  (%.2f s)", "pass" if steady else "step", step, tc,
+                            time.perf_counter() - t0)
+            if on_step is not None:
+                on_step(self, step, tc)
+            if tc <= p.tol:
+                return Result(True, step, tcs)
+            if not np.isfinite(tc) or tc > 1e6:
+                return Result(False, step, tcs,
+                              f"diverged at step {step} (t_c = {tc:.3e}); use a smaller dt")
+        return Result(
+            False, step, tcs,
+            f"not converged in max_steps = {p.max_steps} (last t_c = {tcs[-1]:.3e} > tol = "
+            f"{p.tol:g}); raise --max-steps, or raise --dt to take larger pseudo-time steps",
+        )
