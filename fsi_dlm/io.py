@@ -1,0 +1,72 @@
+# Copyright (C) 2026 fsi_dlm developers
+#
+# This file is part of fsi_dlm
+#
+# SPDX-License-Identifier:    MIT
+"""Small, atomic file writes of run records (JSON, TOML) on rank 0.
+
+A file is written under a temporary name in the same folder and renamed
+over the final name (``os.replace`` is atomic on POSIX), so a run killed at
+any moment never leaves a half-written file under the final name.
+"""
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from mpi4py import MPI
+
+__all__ = ["atomic_write_bytes", "atomic_write_json", "atomic_write_text", "to_toml"]
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically (temporary file, fsync, rename)."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path: str | Path, text: str, comm: MPI.Comm = MPI.COMM_WORLD) -> None:
+    """Write ``text`` atomically on rank 0 of ``comm``; every rank waits for it.
+
+    Note:
+        Collective.
+    """
+    if comm.rank == 0:
+        atomic_write_bytes(path, text.encode())
+    comm.Barrier()
+
+
+def atomic_write_json(path: str | Path, data: Any, comm: MPI.Comm = MPI.COMM_WORLD) -> None:
+    """Write ``data`` as indented JSON atomically on rank 0 (collective)."""
+    atomic_write_text(path, json.dumps(data, indent=1) + "\n", comm)
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} to TOML")
+
+
+def to_toml(d: dict[str, Any], header: str = "") -> str:
+    """A flat dictionary of scalars as TOML text (``tomllib`` reads but does not write)."""
+    lines = [f"# {h}" for h in header.splitlines()] if header else []
+    lines += [f"{k} = {_toml_value(v)}" for k, v in d.items()]
+    return "\n".join(lines) + "\n"
