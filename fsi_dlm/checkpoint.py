@@ -1,0 +1,120 @@
+# Copyright (C) 2026 fsi_dlm developers
+#
+# This file is part of fsi_dlm
+#
+# SPDX-License-Identifier:    MIT
+"""Checkpoints of the pseudo-time state that survive a change of process count.
+
+The state of the loop is small: the total solid displacement (one vector
+per solid node), the total solid pressure (one value per solid cell), the
+step count, the t_c history and the reference norm of eq. (30). It is
+gathered to rank 0 and stored in one ``.npz`` keyed by the undeformed
+coordinates of the nodes and cell midpoints, so a run can resume on any
+number of processes: each process picks its own dofs by coordinate.
+
+Why not adios4dolfinx: its 0.11 release installs only against a
+``fenics-dolfinx`` distribution and the ``adios2`` Python bindings, neither
+of which the ``dolfinx-solver-real`` wheel stack provides; the solid state is
+a few thousand numbers, for which a gathered ``.npz`` is simpler and as
+portable. The file is written atomically (temporary name, then rename).
+"""
+
+import io
+import json
+from pathlib import Path
+from typing import Any
+
+from mpi4py import MPI
+
+import numpy as np
+import numpy.typing as npt
+
+from dolfinx import fem
+
+from fsi_dlm.io import atomic_write_bytes
+
+__all__ = ["CheckpointError", "load", "save"]
+
+FILENAME = "checkpoint.npz"
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that is missing or does not fit the run."""
+
+
+def _keys(coords: npt.NDArray[np.float64]) -> npt.NDArray[np.complex128]:
+    """Sortable keys of 2D points: ``x + i y`` rounded to 1e-10."""
+    c = np.round(coords[:, :2], 10)
+    return c[:, 0] + 1j * c[:, 1]
+
+
+def _gather(f: fem.Function) -> tuple[npt.NDArray, npt.NDArray]:
+    V = f.function_space
+    n = V.dofmap.index_map.size_local
+    bs = V.dofmap.index_map_bs
+    local = (V.tabulate_dof_coordinates()[:n, :2], f.x.array.reshape(-1, bs)[:n])
+    comm = V.mesh.comm
+    coords = np.concatenate(comm.allgather(local[0]))
+    values = np.concatenate(comm.allgather(local[1]))
+    order = np.argsort(_keys(coords), kind="stable")
+    return coords[order], values[order]
+
+
+def _scatter(f: fem.Function, coords: npt.NDArray, values: npt.NDArray, name: str) -> None:
+    V = f.function_space
+    bs = V.dofmap.index_map_bs
+    keys = _keys(coords)
+    mine = _keys(V.tabulate_dof_coordinates())
+    idx = np.searchsorted(keys, mine)
+    idx = np.clip(idx, 0, keys.size - 1)
+    if keys.size == 0 or not np.all(keys[idx] == mine):
+        raise CheckpointError(f"checkpoint field {name!r} does not match this mesh")
+    f.x.array[:] = values[idx].reshape(-1, bs).ravel()
+    f.x.scatter_forward()
+
+
+def save(path: Path, u: fem.Function, ps: fem.Function, state: dict[str, Any]) -> None:
+    """Write the solid state and loop ``state`` (JSON-able) to ``path`` atomically.
+
+    Note:
+        Collective.
+    """
+    cu, vu = _gather(u)
+    cp, vp = _gather(ps)
+    comm = u.function_space.mesh.comm
+    if comm.rank == 0:
+        buf = io.BytesIO()
+        np.savez(buf, u_coords=cu, u=vu, p_coords=cp, p=vp,
+                 state=np.frombuffer(json.dumps(state).encode(), dtype=np.uint8))
+        atomic_write_bytes(path, buf.getvalue())
+    comm.Barrier()
+
+
+def load(path: Path, u: fem.Function, ps: fem.Function) -> dict[str, Any]:
+    """Read a checkpoint into ``u`` and ``ps``; return the loop state.
+
+    Raises:
+        CheckpointError: If the file is missing, unreadable or for another mesh.
+
+    Note:
+        Collective.
+    """
+    comm: MPI.Comm = u.function_space.mesh.comm
+    data = None
+    error = None
+    if comm.rank == 0:
+        try:
+            with np.load(path) as z:
+                data = {k: z[k] for k in z.files}
+            data["state"] = json.loads(bytes(data["state"]).decode())
+        except FileNotFoundError:
+            error = f"no checkpoint at {path}"
+        except Exception as e:  # a damaged file: report it in words
+            error = f"checkpoint {path} cannot be read ({e})"
+    error = comm.bcast(error, root=0)
+    if error:
+        raise CheckpointError(error)
+    data = comm.bcast(data, root=0)
+    _scatter(u, data["u_coords"], data["u"], "displacement")
+    _scatter(ps, data["p_coords"], data["p"], "solid pressure")
+    return data["state"]

@@ -1,0 +1,365 @@
+# Copyright (C) 2026 fsi_dlm developers
+#
+# This file is part of fsi_dlm
+#
+# SPDX-License-Identifier:    MIT
+"""The ``run`` command: one DLM/FD simulation, from parameters to a results folder.
+
+A results folder holds:
+
+- ``config.toml``: the resolved parameters (rerun with ``--config``);
+- ``summary.json``: convergence history, unknowns, timings, the left-side
+  profile of Figs. 2-4, the top-left displacement and the force on the bar;
+- ``checkpoint.npz``: the pseudo-time state, for ``--resume``;
+- the XDMF fields and a PNG picture (see :mod:`fsi_dlm.output`).
+
+Every file is written atomically. Exit codes: 0 converged, 2 bad input,
+3 numerical failure (the summary says why), 130/143 interrupted by
+SIGINT/SIGTERM after writing a checkpoint.
+"""
+
+import argparse
+import importlib.util
+import logging
+import os
+import shlex
+import signal
+import time
+from pathlib import Path
+from typing import Any
+
+from mpi4py import MPI
+
+import dolfinx
+
+from fsi_dlm import __version__, checkpoint
+from fsi_dlm.config import SETS, ConfigError, Parameters, load_toml
+from fsi_dlm.coupling import CollocationError
+from fsi_dlm.io import atomic_write_json, atomic_write_text, to_toml
+from fsi_dlm.postprocess import force_on_bar, left_side
+from fsi_dlm.solver import DLMSolver, Result, SolverError
+from fsi_dlm.timing import Timings
+
+__all__ = ["Interrupted", "add_arguments", "main", "resolve_parameters", "run_case"]
+
+logger = logging.getLogger("fsi_dlm")
+
+#: option -> (Parameters field, type, help)
+PARAMETER_OPTIONS: dict[str, tuple[str, type, str]] = {
+    "--fluid": ("fluid", str, "fluid mesh NXxNY"),
+    "--solid": ("solid", str, "solid mesh MXxMY"),
+    "--set": ("set", str, "set of Table 1: " + ", ".join(SETS)),
+    "--dp": ("dp", float, "pressure drop"),
+    "--E": ("E", float, "Young's modulus (nu = 0.5, mu = E/3)"),
+    "--eta": ("eta", float, "fluid viscosity"),
+    "--dt": ("dt", float, "pseudo-time step"),
+    "--tol": ("tol", float, "convergence tolerance on t_c (eq. 30)"),
+    "--max-steps": ("max_steps", int, "maximum pseudo-time steps (or steady passes)"),
+    "--length": ("length", float, "channel length"),
+    "--height": ("height", float, "channel height"),
+    "--bar-center": ("bar_center", float, "x of the bar's bottom centre"),
+    "--bar-width": ("bar_width", float, "bar width"),
+    "--bar-height": ("bar_height", float, "bar height"),
+}
+
+RESULT_FILES = ("summary.json", "config.toml", checkpoint.FILENAME)
+
+
+class Interrupted(Exception):
+    """SIGINT or SIGTERM arrived; a checkpoint has been written."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``run`` (names are a contract, see the README)."""
+    defaults = Parameters()
+    for flag, (name, typ, help_) in PARAMETER_OPTIONS.items():
+        default = getattr(defaults, name)
+        if isinstance(default, tuple):
+            default = f"{default[0]}x{default[1]}"
+        parser.add_argument(flag, dest=name, type=str if typ is not float else str, default=None,
+                            metavar=name.upper(), help=f"{help_} (default {default})")
+    parser.add_argument("--steady", dest="steady", action="store_const", const=True, default=None,
+                        help="solve the fixed point directly instead of pseudo-time stepping")
+    parser.add_argument("--config", type=Path, help="TOML file of parameters (options override it)")
+    parser.add_argument("--output", type=Path, default=Path("results/run"), help="results folder")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="allow writing into a folder that already holds results")
+    parser.add_argument("--resume", type=Path, metavar="DIR",
+                        help="continue the run in DIR from its last checkpoint")
+    parser.add_argument("--checkpoint-every", type=int, default=10, metavar="N",
+                        help="write a checkpoint every N pseudo-steps (0: only at the end)")
+    parser.add_argument("--save-every", type=int, default=0, metavar="N",
+                        help="write the fields as an XDMF time series every N steps (0: off)")
+    parser.add_argument("--no-fields", action="store_true",
+                        help="skip the XDMF fields and the PNG (summary only)")
+    parser.add_argument("--petsc-options", default=os.environ.get("FSI_DLM_PETSC_OPTIONS", ""),
+                        help="PETSc options for the solver, e.g. '-ksp_view -mat_mumps_icntl_4 2' "
+                             "(prefix fsi_dlm_ added; also $FSI_DLM_PETSC_OPTIONS)")
+    verbosity = parser.add_mutually_exclusive_group()
+    verbosity.add_argument("--quiet", action="store_true", help="log warnings and errors only")
+    verbosity.add_argument("--verbose", action="store_true", help="log debug messages too")
+
+
+def parse_petsc_options(text: str) -> dict[str, str]:
+    """``'-a 1 -b -c x'`` -> ``{'a': '1', 'b': '', 'c': 'x'}``.
+
+    Raises:
+        ConfigError: On a token that is neither an option nor its value.
+    """
+    out: dict[str, str] = {}
+    key = None
+    for tok in shlex.split(text):
+        if tok.startswith("-") and not _is_number(tok):
+            key = tok.lstrip("-")
+            out[key] = ""
+        elif key is not None and out[key] == "":
+            out[key] = tok
+        else:
+            raise ConfigError(f"petsc-options = {text!r}: unexpected token {tok!r}")
+    return out
+
+
+def _is_number(tok: str) -> bool:
+    try:
+        float(tok)
+        return True
+    except ValueError:
+        return False
+
+
+def resolve_parameters(args: argparse.Namespace) -> Parameters:
+    """Defaults, then the ``--config`` file, then explicit options; validated.
+
+    Raises:
+        ConfigError: On a bad file, key or value.
+    """
+    values: dict[str, Any] = {}
+    source = "command line"
+    if getattr(args, "config", None) is not None:
+        values.update(load_toml(args.config))
+        Parameters.from_dict(dict(values), source=f"config = {str(args.config)!r}")
+        source = f"config = {str(args.config)!r} with command-line options"
+    for _, (name, _, _) in PARAMETER_OPTIONS.items():
+        value = getattr(args, name, None)
+        if value is not None:
+            values[name] = value
+    if getattr(args, "steady", None) is not None:
+        values["steady"] = args.steady
+    for name in ("max_steps",):
+        if isinstance(values.get(name), str):
+            try:
+                values[name] = int(values[name])
+            except ValueError:
+                raise ConfigError(f"{name} = {values[name]!r}: must be a positive integer") from None
+    return Parameters.from_dict(values, source=source)
+
+
+def setup_logging(quiet: bool = False, verbose: bool = False, comm: MPI.Comm = MPI.COMM_WORLD):
+    """Log to stderr on rank 0 only (warnings and errors from the other ranks)."""
+    level = logging.WARNING if quiet else logging.DEBUG if verbose else logging.INFO
+    if comm.rank != 0:
+        level = logging.ERROR
+    logging.basicConfig(level=level, format="%(asctime)s fsi_dlm: %(message)s", datefmt="%H:%M:%S",
+                        force=True)
+
+
+def _check_output(outdir: Path, overwrite: bool, comm: MPI.Comm) -> None:
+    problem = None
+    if comm.rank == 0:
+        if outdir.exists() and not outdir.is_dir():
+            problem = f"output = {str(outdir)!r}: exists and is not a folder"
+        elif outdir.is_dir() and not overwrite:
+            found = [f for f in RESULT_FILES if (outdir / f).exists()]
+            if found:
+                problem = (f"output = {str(outdir)!r}: already holds results ({found[0]}); "
+                           "pass --overwrite to replace them or --resume to continue")
+    problem = comm.bcast(problem, root=0)
+    if problem:
+        raise ConfigError(problem)
+
+
+class _Signals:
+    """Turn SIGINT/SIGTERM into a flag that the loop checks collectively after each step."""
+
+    def __init__(self) -> None:
+        self.received = 0
+        self._old: dict[int, Any] = {}
+
+    def __enter__(self) -> "_Signals":
+        for s in (signal.SIGINT, signal.SIGTERM):
+            self._old[s] = signal.signal(s, self._handle)
+        return self
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        self.received = signum
+
+    def __exit__(self, *exc: object) -> None:
+        for s, h in self._old.items():
+            signal.signal(s, h)
+
+
+def run_case(
+    params: Parameters,
+    outdir: Path,
+    comm: MPI.Comm = MPI.COMM_WORLD,
+    *,
+    petsc_options: dict[str, str] | None = None,
+    checkpoint_every: int = 10,
+    save_every: int = 0,
+    write_fields: bool = True,
+    resume: bool = False,
+) -> dict[str, Any]:
+    """Run one case into ``outdir`` and return its summary (also in ``summary.json``).
+
+    Args:
+        params: Validated parameters.
+        outdir: Results folder (created).
+        comm: Communicator.
+        petsc_options: Extra solver options (without the ``fsi_dlm_`` prefix).
+        checkpoint_every: Checkpoint every N steps (0: only at the end).
+        save_every: XDMF time series every N steps (0: off).
+        write_fields: Write the XDMF fields and the PNG at the end.
+        resume: Continue from ``outdir/checkpoint.npz``.
+
+    Raises:
+        Interrupted: After writing a checkpoint, on SIGINT/SIGTERM.
+
+    Note:
+        Collective.
+    """
+    outdir = Path(outdir)
+    if comm.rank == 0:
+        outdir.mkdir(parents=True, exist_ok=True)
+    comm.Barrier()
+    atomic_write_text(outdir / "config.toml",
+                      to_toml(params.to_dict(), f"fsi_dlm {__version__}: resolved parameters"), comm)
+    timings = Timings()
+    solver = DLMSolver(params, comm, timings=timings, petsc_options=petsc_options)
+    state = None
+    if resume:
+        state = checkpoint.load(outdir / checkpoint.FILENAME, solver.u, solver.ps)
+        logger.info("resuming from step %d", state["step"])
+    output = _output_module() if write_fields else None
+    series = output.FieldSeries(solver, outdir, save_every) if (output and save_every) else None
+
+    def save_checkpoint(step: int, tcs: list[float]) -> None:
+        with timings.phase("checkpoint"):
+            checkpoint.save(outdir / checkpoint.FILENAME, solver.u, solver.ps,
+                            {"step": step, "tc": tcs, "ref_norm": solver.ref_norm,
+                             "parameters": params.to_dict()})
+
+    tcs_seen: list[float] = list(state["tc"]) if state else []
+    with _Signals() as sig:
+        def on_step(s: DLMSolver, step: int, tc: float) -> None:
+            tcs_seen.append(tc)
+            if series is not None and step % save_every == 0:
+                with timings.phase("output"):
+                    series.write(step)
+            if checkpoint_every and step % checkpoint_every == 0:
+                save_checkpoint(step, tcs_seen)
+            if comm.allreduce(sig.received, op=MPI.MAX):
+                save_checkpoint(step, tcs_seen)
+                raise Interrupted(comm.allreduce(sig.received, op=MPI.MAX))
+
+        try:
+            result = solver.run(on_step=on_step, state=state)
+        except (SolverError, CollocationError) as e:
+            result = Result(False, len(tcs_seen), tcs_seen, str(e))
+        finally:
+            if series is not None:
+                series.close()
+    if result.converged or result.tc:
+        save_checkpoint(result.steps, result.tc)
+    if write_fields and output is not None and (result.converged or result.tc):
+        with timings.phase("output"):
+            output.write_fields(solver, outdir)
+            output.render_png(outdir, outdir / "shear_rate.png")
+    summary = make_summary(solver, result, timings)
+    summary["resumed_from_step"] = int(state["step"]) if state else None
+    atomic_write_json(outdir / "summary.json", summary, comm)
+    return summary
+
+
+def _output_module():
+    """:mod:`fsi_dlm.output` (XDMF and PNG writers)."""
+    if importlib.util.find_spec("fsi_dlm.output") is None:  # pragma: no cover
+        return None
+    return importlib.import_module("fsi_dlm.output")
+
+
+def make_summary(solver: DLMSolver, result: Result, timings: Timings) -> dict[str, Any]:
+    """The ``summary.json`` record of a finished (or failed) run.
+
+    Note:
+        Collective.
+    """
+    p = solver.params
+    (x0, _), (_, y1) = p.bar_box
+    profile = left_side(solver.u, x0)
+    top = {k: profile[k][-1] for k in ("y", "ux", "uy", "du")} if profile["y"] else {}
+    return {
+        "converged": bool(result.converged),
+        "reason": result.reason,
+        "steps": int(result.steps),
+        "tc": [float(t) for t in result.tc],
+        "parameters": p.to_dict(),
+        "dofs": solver.dofs(),
+        "mpi_size": solver.comm.size,
+        "timings": timings.as_dict(),
+        "top_left": top,
+        "force_on_bar": force_on_bar(solver.lam),
+        "left_side": profile,
+        "versions": {"fsi_dlm": __version__, "dolfinx": dolfinx.__version__},
+    }
+
+
+def main(args: argparse.Namespace) -> int:
+    """Entry point of ``python -m fsi_dlm run``."""
+    comm = MPI.COMM_WORLD
+    petsc_options = parse_petsc_options(args.petsc_options or "")
+    if args.resume is not None:
+        outdir = args.resume
+        if not (outdir / "config.toml").exists() or not (outdir / checkpoint.FILENAME).exists():
+            raise ConfigError(f"resume = {str(outdir)!r}: no config.toml and checkpoint.npz there")
+        given = [f for f, (n, _, _) in PARAMETER_OPTIONS.items()
+                 if getattr(args, n) is not None and n != "max_steps"]
+        if given or args.config is not None or args.steady is not None:
+            raise ConfigError(f"resume = {str(outdir)!r}: the run's parameters come from its "
+                              f"config.toml; only --max-steps may change (got {(given or ['--config'])[0]})")
+        values = load_toml(outdir / "config.toml")
+        if args.max_steps is not None:
+            values["max_steps"] = args.max_steps
+        params = Parameters.from_dict(values, source=f"{outdir}/config.toml")
+    else:
+        params = resolve_parameters(args)
+        outdir = args.output
+        _check_output(outdir, args.overwrite, comm)
+    setup_logging(args.quiet, args.verbose, comm)
+    logger.info("fsi_dlm %s, %d process(es): %s", __version__, comm.size,
+                ", ".join(f"{k}={v}" for k, v in params.to_dict().items()))
+    t0 = time.perf_counter()
+    try:
+        summary = run_case(params, outdir, comm, petsc_options=petsc_options,
+                           checkpoint_every=args.checkpoint_every, save_every=args.save_every,
+                           write_fields=not args.no_fields, resume=args.resume is not None)
+    except Interrupted as e:
+        logger.warning("interrupted by %s: checkpoint written to %s; continue with "
+                       "'python -m fsi_dlm run --resume %s'", e, outdir, outdir)
+        return 128 + e.signum
+    except checkpoint.CheckpointError as e:
+        raise ConfigError(str(e)) from None
+    top = summary["top_left"]
+    if summary["converged"]:
+        logger.info("converged in %d %s; top-left |u| = %.6e (ux %.4e, uy %.4e); %.1f s; "
+                    "results in %s", summary["steps"], "passes" if params.steady else "steps",
+                    top.get("du", float("nan")), top.get("ux", float("nan")),
+                    top.get("uy", float("nan")), time.perf_counter() - t0, outdir)
+        return 0
+    logger.error("not converged: %s (state so far kept in %s)", summary["reason"], outdir)
+    return 3
+
+
