@@ -85,8 +85,17 @@ if comm.rank == 0:
         "summary: set %s, F(%dx%d)/S(%dx%d), %d pseudo-steps, top-left |u| = %.4e "
         "(body-fitted %.4e, %+.1f %%), force on bar (%.4f, %.4f), %.1f s on %d process(es); "
         "results in %s",
-        params.set, *params.fluid, *params.solid, summary["steps"], top, ref["du"][-1],
-        100 * err, *summary["force_on_bar"], summary["timings"]["total_s"], comm.size, outdir,
+        params.set,
+        *params.fluid,
+        *params.solid,
+        summary["steps"],
+        top,
+        ref["du"][-1],
+        100 * err,
+        *summary["force_on_bar"],
+        summary["timings"]["total_s"],
+        comm.size,
+        outdir,
     )
 # -
 

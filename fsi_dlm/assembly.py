@@ -36,7 +36,6 @@ import numpy.typing as npt
 import dolfinx.fem.petsc
 import dolfinx.la.petsc
 from dolfinx import fem
-
 from fsi_dlm.coupling import COO
 
 __all__ = ["coo_matrix", "diagonal_matrix", "layout", "nest_matrix", "zero_vector"]

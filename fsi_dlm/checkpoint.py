@@ -30,7 +30,6 @@ import numpy as np
 import numpy.typing as npt
 
 from dolfinx import fem
-
 from fsi_dlm.io import atomic_write_bytes
 
 __all__ = ["CheckpointError", "load", "save"]
@@ -84,8 +83,14 @@ def save(path: Path, u: fem.Function, ps: fem.Function, state: dict[str, Any]) -
     comm = u.function_space.mesh.comm
     if comm.rank == 0:
         buf = io.BytesIO()
-        np.savez(buf, u_coords=cu, u=vu, p_coords=cp, p=vp,
-                 state=np.frombuffer(json.dumps(state).encode(), dtype=np.uint8))
+        np.savez(
+            buf,
+            u_coords=cu,
+            u=vu,
+            p_coords=cp,
+            p=vp,
+            state=np.frombuffer(json.dumps(state).encode(), dtype=np.uint8),
+        )
         atomic_write_bytes(path, buf.getvalue())
     comm.Barrier()
 

@@ -30,7 +30,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
 class _Parser(argparse.ArgumentParser):
     """An ArgumentParser whose errors are ConfigErrors (one line, exit 2)."""
 
-    def error(self, message: str) -> None:  # noqa: D102
+    def error(self, message: str) -> None:
         raise ConfigError(f"{self.prog}: {message}")
 
 
@@ -39,8 +39,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="fsi_dlm", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name, (module, help_) in COMMANDS.items():
-        p = sub.add_parser(name, help=help_, description=help_,
-                           formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        p = sub.add_parser(
+            name,
+            help=help_,
+            description=help_,
+            formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        )
         importlib.import_module(module).add_arguments(p)
     return parser
 

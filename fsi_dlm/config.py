@@ -73,6 +73,10 @@ class Parameters:
         tol: Convergence tolerance on t_c (eq. 30).
         max_steps: Pseudo-time steps (or steady fixed-point passes) allowed.
         steady: Solve the fixed point directly instead of pseudo-time stepping.
+        geometry_update: Move the multiplier (and Gauss) points with the solid
+            after each step, as the paper does. False keeps them at the
+            undeformed positions: the linearised problem, the one the
+            body-fitted reference solves.
         length: Channel length L.
         height: Channel height H.
         bar_center: x of the bar's bottom centre.
@@ -90,6 +94,7 @@ class Parameters:
     tol: float = 1.0e-5
     max_steps: int = 500
     steady: bool = False
+    geometry_update: bool = True
     length: float = 1.0
     height: float = 1.0
     bar_center: float = 0.5
@@ -157,7 +162,10 @@ class Parameters:
             raise ConfigError(
                 f"bar_height = {self.bar_height}: must be below the channel height {self.height:g}"
             )
-        self.steady = bool(self.steady)
+        for name in ("steady", "geometry_update"):
+            value = getattr(self, name)
+            if not isinstance(value, bool):
+                raise ConfigError(f"{name} = {value!r}: must be true or false")
         return self
 
     def to_dict(self) -> dict[str, Any]:

@@ -10,7 +10,6 @@ from mpi4py import MPI
 import numpy as np
 
 from dolfinx import mesh as dmesh
-
 from fsi_dlm.config import Parameters
 
 __all__ = ["INLET", "OUTLET", "WALL", "create_fluid_mesh", "create_solid_mesh"]
@@ -19,9 +18,7 @@ __all__ = ["INLET", "OUTLET", "WALL", "create_fluid_mesh", "create_solid_mesh"]
 INLET, OUTLET, WALL = 1, 2, 3
 
 
-def create_fluid_mesh(
-    comm: MPI.Comm, params: Parameters
-) -> tuple[dmesh.Mesh, dmesh.MeshTags]:
+def create_fluid_mesh(comm: MPI.Comm, params: Parameters) -> tuple[dmesh.Mesh, dmesh.MeshTags]:
     """Quadrilateral mesh of the whole channel ``[0, L] x [0, H]`` (fictitious domain).
 
     Args:
@@ -36,7 +33,9 @@ def create_fluid_mesh(
     """
     L, H = params.length, params.height
     msh = dmesh.create_rectangle(
-        comm, [np.array([0.0, 0.0]), np.array([L, H])], list(params.fluid),
+        comm,
+        [np.array([0.0, 0.0]), np.array([L, H])],
+        list(params.fluid),
         dmesh.CellType.quadrilateral,
     )
     fdim = msh.topology.dim - 1
@@ -71,6 +70,8 @@ def create_solid_mesh(comm: MPI.Comm, params: Parameters) -> dmesh.Mesh:
     """
     (x0, y0), (x1, y1) = params.bar_box
     return dmesh.create_rectangle(
-        comm, [np.array([x0, y0]), np.array([x1, y1])], list(params.solid),
+        comm,
+        [np.array([x0, y0]), np.array([x1, y1])],
+        list(params.solid),
         dmesh.CellType.quadrilateral,
     )

@@ -18,10 +18,10 @@ import numpy.typing as npt
 
 import ufl
 from dolfinx import fem, la
-
 from fsi_dlm.forms import strain_components
 
 __all__ = ["force_on_bar", "left_side", "nodal_strains"]
+
 
 def nodal_strains(u: fem.Function) -> fem.Function:
     """``(eps11, eps22, eps12)`` of ``u`` at the nodes (lumped L2 projection).

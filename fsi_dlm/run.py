@@ -31,7 +31,6 @@ from typing import Any
 from mpi4py import MPI
 
 import dolfinx
-
 from fsi_dlm import __version__, checkpoint
 from fsi_dlm.config import SETS, ConfigError, Parameters, load_toml
 from fsi_dlm.coupling import CollocationError
@@ -65,7 +64,7 @@ PARAMETER_OPTIONS: dict[str, tuple[str, type, str]] = {
 RESULT_FILES = ("summary.json", "config.toml", checkpoint.FILENAME)
 
 
-class Interrupted(Exception):
+class Interrupted(Exception):  # noqa: N818
     """SIGINT or SIGTERM arrived; a checkpoint has been written."""
 
     def __init__(self, signum: int):
@@ -80,25 +79,66 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default = getattr(defaults, name)
         if isinstance(default, tuple):
             default = f"{default[0]}x{default[1]}"
-        parser.add_argument(flag, dest=name, type=str if typ is not float else str, default=None,
-                            metavar=name.upper(), help=f"{help_} (default {default})")
-    parser.add_argument("--steady", dest="steady", action="store_const", const=True, default=None,
-                        help="solve the fixed point directly instead of pseudo-time stepping")
+        parser.add_argument(
+            flag,
+            dest=name,
+            type=str,
+            default=None,
+            metavar=name.upper(),
+            help=f"{help_} (default {default})",
+        )
+    parser.add_argument(
+        "--steady",
+        dest="steady",
+        action="store_const",
+        const=True,
+        default=None,
+        help="solve the fixed point directly instead of pseudo-time stepping",
+    )
+    parser.add_argument(
+        "--no-geometry-update",
+        dest="geometry_update",
+        action="store_const",
+        const=False,
+        default=None,
+        help="keep the multiplier points at the undeformed bar (linearised problem)",
+    )
     parser.add_argument("--config", type=Path, help="TOML file of parameters (options override it)")
     parser.add_argument("--output", type=Path, default=Path("results/run"), help="results folder")
-    parser.add_argument("--overwrite", action="store_true",
-                        help="allow writing into a folder that already holds results")
-    parser.add_argument("--resume", type=Path, metavar="DIR",
-                        help="continue the run in DIR from its last checkpoint")
-    parser.add_argument("--checkpoint-every", type=int, default=10, metavar="N",
-                        help="write a checkpoint every N pseudo-steps (0: only at the end)")
-    parser.add_argument("--save-every", type=int, default=0, metavar="N",
-                        help="write the fields as an XDMF time series every N steps (0: off)")
-    parser.add_argument("--no-fields", action="store_true",
-                        help="skip the XDMF fields and the PNG (summary only)")
-    parser.add_argument("--petsc-options", default=os.environ.get("FSI_DLM_PETSC_OPTIONS", ""),
-                        help="PETSc options for the solver, e.g. '-ksp_view -mat_mumps_icntl_4 2' "
-                             "(prefix fsi_dlm_ added; also $FSI_DLM_PETSC_OPTIONS)")
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="allow writing into a folder that already holds results",
+    )
+    parser.add_argument(
+        "--resume",
+        type=Path,
+        metavar="DIR",
+        help="continue the run in DIR from its last checkpoint",
+    )
+    parser.add_argument(
+        "--checkpoint-every",
+        type=int,
+        default=10,
+        metavar="N",
+        help="write a checkpoint every N pseudo-steps (0: only at the end)",
+    )
+    parser.add_argument(
+        "--save-every",
+        type=int,
+        default=0,
+        metavar="N",
+        help="write the fields as an XDMF time series every N steps (0: off)",
+    )
+    parser.add_argument(
+        "--no-fields", action="store_true", help="skip the XDMF fields and the PNG (summary only)"
+    )
+    parser.add_argument(
+        "--petsc-options",
+        default=os.environ.get("FSI_DLM_PETSC_OPTIONS", ""),
+        help="PETSc options for the solver, e.g. '-ksp_view -mat_mumps_icntl_4 2' "
+        "(prefix fsi_dlm_ added; also $FSI_DLM_PETSC_OPTIONS)",
+    )
     verbosity = parser.add_mutually_exclusive_group()
     verbosity.add_argument("--quiet", action="store_true", help="log warnings and errors only")
     verbosity.add_argument("--verbose", action="store_true", help="log debug messages too")
@@ -147,14 +187,17 @@ def resolve_parameters(args: argparse.Namespace) -> Parameters:
         value = getattr(args, name, None)
         if value is not None:
             values[name] = value
-    if getattr(args, "steady", None) is not None:
-        values["steady"] = args.steady
+    for name in ("steady", "geometry_update"):
+        if getattr(args, name, None) is not None:
+            values[name] = getattr(args, name)
     for name in ("max_steps",):
         if isinstance(values.get(name), str):
             try:
                 values[name] = int(values[name])
             except ValueError:
-                raise ConfigError(f"{name} = {values[name]!r}: must be a positive integer") from None
+                raise ConfigError(
+                    f"{name} = {values[name]!r}: must be a positive integer"
+                ) from None
     return Parameters.from_dict(values, source=source)
 
 
@@ -163,8 +206,9 @@ def setup_logging(quiet: bool = False, verbose: bool = False, comm: MPI.Comm = M
     level = logging.WARNING if quiet else logging.DEBUG if verbose else logging.INFO
     if comm.rank != 0:
         level = logging.ERROR
-    logging.basicConfig(level=level, format="%(asctime)s fsi_dlm: %(message)s", datefmt="%H:%M:%S",
-                        force=True)
+    logging.basicConfig(
+        level=level, format="%(asctime)s fsi_dlm: %(message)s", datefmt="%H:%M:%S", force=True
+    )
 
 
 def _check_output(outdir: Path, overwrite: bool, comm: MPI.Comm) -> None:
@@ -175,8 +219,10 @@ def _check_output(outdir: Path, overwrite: bool, comm: MPI.Comm) -> None:
         elif outdir.is_dir() and not overwrite:
             found = [f for f in RESULT_FILES if (outdir / f).exists()]
             if found:
-                problem = (f"output = {str(outdir)!r}: already holds results ({found[0]}); "
-                           "pass --overwrite to replace them or --resume to continue")
+                problem = (
+                    f"output = {str(outdir)!r}: already holds results ({found[0]}); "
+                    "pass --overwrite to replace them or --resume to continue"
+                )
     problem = comm.bcast(problem, root=0)
     if problem:
         raise ConfigError(problem)
@@ -235,8 +281,11 @@ def run_case(
     if comm.rank == 0:
         outdir.mkdir(parents=True, exist_ok=True)
     comm.Barrier()
-    atomic_write_text(outdir / "config.toml",
-                      to_toml(params.to_dict(), f"fsi_dlm {__version__}: resolved parameters"), comm)
+    atomic_write_text(
+        outdir / "config.toml",
+        to_toml(params.to_dict(), f"fsi_dlm {__version__}: resolved parameters"),
+        comm,
+    )
     timings = Timings()
     solver = DLMSolver(params, comm, timings=timings, petsc_options=petsc_options)
     state = None
@@ -248,12 +297,21 @@ def run_case(
 
     def save_checkpoint(step: int, tcs: list[float]) -> None:
         with timings.phase("checkpoint"):
-            checkpoint.save(outdir / checkpoint.FILENAME, solver.u, solver.ps,
-                            {"step": step, "tc": tcs, "ref_norm": solver.ref_norm,
-                             "parameters": params.to_dict()})
+            checkpoint.save(
+                outdir / checkpoint.FILENAME,
+                solver.u,
+                solver.ps,
+                {
+                    "step": step,
+                    "tc": tcs,
+                    "ref_norm": solver.ref_norm,
+                    "parameters": params.to_dict(),
+                },
+            )
 
     tcs_seen: list[float] = list(state["tc"]) if state else []
     with _Signals() as sig:
+
         def on_step(s: DLMSolver, step: int, tc: float) -> None:
             tcs_seen.append(tc)
             if series is not None and step % save_every == 0:
@@ -298,7 +356,7 @@ def make_summary(solver: DLMSolver, result: Result, timings: Timings) -> dict[st
         Collective.
     """
     p = solver.params
-    (x0, _), (_, y1) = p.bar_box
+    (x0, _), _ = p.bar_box
     profile = left_side(solver.u, x0)
     top = {k: profile[k][-1] for k in ("y", "ux", "uy", "du")} if profile["y"] else {}
     return {
@@ -325,11 +383,21 @@ def main(args: argparse.Namespace) -> int:
         outdir = args.resume
         if not (outdir / "config.toml").exists() or not (outdir / checkpoint.FILENAME).exists():
             raise ConfigError(f"resume = {str(outdir)!r}: no config.toml and checkpoint.npz there")
-        given = [f for f, (n, _, _) in PARAMETER_OPTIONS.items()
-                 if getattr(args, n) is not None and n != "max_steps"]
-        if given or args.config is not None or args.steady is not None:
-            raise ConfigError(f"resume = {str(outdir)!r}: the run's parameters come from its "
-                              f"config.toml; only --max-steps may change (got {(given or ['--config'])[0]})")
+        given = [
+            f
+            for f, (n, _, _) in PARAMETER_OPTIONS.items()
+            if getattr(args, n) is not None and n != "max_steps"
+        ]
+        if (
+            given
+            or args.config is not None
+            or args.steady is not None
+            or args.geometry_update is not None
+        ):
+            raise ConfigError(
+                f"resume = {str(outdir)!r}: the run's parameters come from its "
+                f"config.toml; only --max-steps may change (got {(given or ['--config'])[0]})"
+            )
         values = load_toml(outdir / "config.toml")
         if args.max_steps is not None:
             values["max_steps"] = args.max_steps
@@ -339,27 +407,47 @@ def main(args: argparse.Namespace) -> int:
         outdir = args.output
         _check_output(outdir, args.overwrite, comm)
     setup_logging(args.quiet, args.verbose, comm)
-    logger.info("fsi_dlm %s, %d process(es): %s", __version__, comm.size,
-                ", ".join(f"{k}={v}" for k, v in params.to_dict().items()))
+    logger.info(
+        "fsi_dlm %s, %d process(es): %s",
+        __version__,
+        comm.size,
+        ", ".join(f"{k}={v}" for k, v in params.to_dict().items()),
+    )
     t0 = time.perf_counter()
     try:
-        summary = run_case(params, outdir, comm, petsc_options=petsc_options,
-                           checkpoint_every=args.checkpoint_every, save_every=args.save_every,
-                           write_fields=not args.no_fields, resume=args.resume is not None)
+        summary = run_case(
+            params,
+            outdir,
+            comm,
+            petsc_options=petsc_options,
+            checkpoint_every=args.checkpoint_every,
+            save_every=args.save_every,
+            write_fields=not args.no_fields,
+            resume=args.resume is not None,
+        )
     except Interrupted as e:
-        logger.warning("interrupted by %s: checkpoint written to %s; continue with "
-                       "'python -m fsi_dlm run --resume %s'", e, outdir, outdir)
+        logger.warning(
+            "interrupted by %s: checkpoint written to %s; continue with "
+            "'python -m fsi_dlm run --resume %s'",
+            e,
+            outdir,
+            outdir,
+        )
         return 128 + e.signum
     except checkpoint.CheckpointError as e:
         raise ConfigError(str(e)) from None
     top = summary["top_left"]
     if summary["converged"]:
-        logger.info("converged in %d %s; top-left |u| = %.6e (ux %.4e, uy %.4e); %.1f s; "
-                    "results in %s", summary["steps"], "passes" if params.steady else "steps",
-                    top.get("du", float("nan")), top.get("ux", float("nan")),
-                    top.get("uy", float("nan")), time.perf_counter() - t0, outdir)
+        logger.info(
+            "converged in %d %s; top-left |u| = %.6e (ux %.4e, uy %.4e); %.1f s; results in %s",
+            summary["steps"],
+            "passes" if params.steady else "steps",
+            top.get("du", float("nan")),
+            top.get("ux", float("nan")),
+            top.get("uy", float("nan")),
+            time.perf_counter() - t0,
+            outdir,
+        )
         return 0
     logger.error("not converged: %s (state so far kept in %s)", summary["reason"], outdir)
     return 3
-
-

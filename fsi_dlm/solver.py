@@ -34,7 +34,6 @@ import dolfinx.fem.petsc
 import ufl
 from dolfinx import default_scalar_type, fem
 from dolfinx import mesh as dmesh
-
 from fsi_dlm import assembly
 from fsi_dlm.config import Parameters
 from fsi_dlm.coupling import (
@@ -122,24 +121,34 @@ class DLMSolver:
         fdim = fm.topology.dim - 1
         wall = self.facet_tags.find(WALL)
         zero2 = np.zeros(2, dtype=default_scalar_type)
-        self.bcs_f = [fem.dirichletbc(zero2, fem.locate_dofs_topological(self.V, fdim, wall), self.V)]
+        self.bcs_f = [
+            fem.dirichletbc(zero2, fem.locate_dofs_topological(self.V, fdim, wall), self.V)
+        ]
         (_, y0), _ = params.bar_box
         base = dmesh.locate_entities_boundary(sm, fdim, lambda x: np.isclose(x[1], y0))
-        self.bcs_s = [fem.dirichletbc(zero2, fem.locate_dofs_topological(self.W, fdim, base), self.W)]
+        self.bcs_s = [
+            fem.dirichletbc(zero2, fem.locate_dofs_topological(self.W, fdim, base), self.W)
+        ]
 
-        self.v, self.p = fem.Function(self.V, name="velocity"), fem.Function(self.Q, name="pressure")
+        self.v, self.p = (
+            fem.Function(self.V, name="velocity"),
+            fem.Function(self.Q, name="pressure"),
+        )
         self.u = fem.Function(self.W, name="displacement")
         self.ps = fem.Function(self.R, name="solid_pressure")
         self.du = fem.Function(self.W, name="displacement_increment")
         self.dps = fem.Function(self.R, name="solid_pressure_increment")
         self.lam = fem.Function(self.W, name="multiplier")
+        self._u_zero = fem.Function(self.W)
 
         with t.phase("forms"):
             ds = ufl.Measure("ds", domain=fm, subdomain_data=self.facet_tags)
             a_vv, a_vp, a_pv = stokes_blocks(self.V, self.Q, self.eta)
             a_uu, a_up, a_pu = elasticity_blocks(self.W, self.R, self.mu)
-            self._a = {k: fem.form(f) for k, f in dict(
-                vv=a_vv, vp=a_vp, pv=a_pv, uu=a_uu, up=a_up, pu=a_pu).items()}
+            self._a = {
+                k: fem.form(f)
+                for k, f in dict(vv=a_vv, vp=a_vp, pv=a_pv, uu=a_uu, up=a_up, pu=a_pu).items()
+            }
             self._L_v = fem.form(inlet_traction(self.V, self.dp, ds(INLET)))
             self._L_u = fem.form(prestress(self.u, self.ps, self.W, self.mu))
 
@@ -186,13 +195,27 @@ class DLMSolver:
         """Global number of unknowns per field, and in all."""
         d = {
             name: assembly.layout(V)[1]
-            for name, V in (("fluid_velocity", self.V), ("fluid_pressure", self.Q),
-                            ("solid_displacement", self.W), ("solid_pressure", self.R))
+            for name, V in (
+                ("fluid_velocity", self.V),
+                ("fluid_pressure", self.Q),
+                ("solid_displacement", self.W),
+                ("solid_pressure", self.R),
+            )
         }
         d["multipliers"] = 2 * self.multipliers.size
         d["multiplier_points"] = self.multipliers.size
-        d["total"] = sum(d[k] for k in ("fluid_velocity", "fluid_pressure", "solid_displacement",
-                                       "solid_pressure")) + d["solid_displacement"]
+        d["total"] = (
+            sum(
+                d[k]
+                for k in (
+                    "fluid_velocity",
+                    "fluid_pressure",
+                    "solid_displacement",
+                    "solid_pressure",
+                )
+            )
+            + d["solid_displacement"]
+        )
         return d
 
     # -- coupling ----------------------------------------------------------------------
@@ -212,16 +235,20 @@ class DLMSolver:
         Note:
             Collective.
         """
+        if self._coupling and not self.params.geometry_update:
+            return  # points stay at the undeformed positions: nothing to rebuild
+        moved = self.u if self.params.geometry_update else self._u_zero
         with self.timings.phase("coupling"):
             lV, lQ, lW = (assembly.layout(S) for S in (self.V, self.Q, self.W))
-            x = self.multipliers.positions(self.u)
+            x = self.multipliers.positions(moved)
             coo, _ = collocation_coo(self.V, self.bcs_f, x, self.multipliers.nodes)
             self._coo_mat("N_f", coo, lV, lW)
             self._coo_mat("N_fT", (coo[1], coo[0], coo[2]), lW, lV)
             if self.quadrature is not None:
-                xq = self.quadrature.positions(self.u)
-                I, P = fluid_stress_coo(self.V, self.Q, self.bcs_f, self.quadrature, xq,
-                                        self.params.eta)
+                xq = self.quadrature.positions(moved)
+                I, P = fluid_stress_coo(
+                    self.V, self.Q, self.bcs_f, self.quadrature, xq, self.params.eta
+                )
                 self._coo_mat("I", I, lW, lV)
                 self._coo_mat("P", P, lW, lQ)
         if not self.checked_collocation:
@@ -269,14 +296,20 @@ class DLMSolver:
                 "singular (the paper's locking, section 5.4). Use a coarser solid mesh, a finer "
                 "fluid mesh, or the B set (multipliers on the boundary only)."
             )
-        hs = min(self.params.bar_width / self.params.solid[0],
-                 self.params.bar_height / self.params.solid[1])
-        hf = min(self.params.length / self.params.fluid[0],
-                 self.params.height / self.params.fluid[1])
+        hs = min(
+            self.params.bar_width / self.params.solid[0],
+            self.params.bar_height / self.params.solid[1],
+        )
+        hf = min(
+            self.params.length / self.params.fluid[0], self.params.height / self.params.fluid[1]
+        )
         if hs < hf * (1 - 1e-12) and self.comm.rank == 0:
             logger.warning(
                 "solid cells (%.3g) are smaller than fluid cells (%.3g): the paper reports "
-                "locking in this regime (section 5.4)", hs, hf)
+                "locking in this regime (section 5.4)",
+                hs,
+                hf,
+            )
 
     # -- one linear solve --------------------------------------------------------------
     def _matrix(self, steady: bool) -> PETSc.Mat:
@@ -338,18 +371,23 @@ class DLMSolver:
             infog1 = infog2 = None
         causes = {
             -10: "the matrix is numerically singular (collocation too dense for the fluid mesh, "
-                 "or a multiplier at a pinned node)",
+            "or a multiplier at a pinned node)",
             -9: "MUMPS ran out of its work space; raise mat_mumps_icntl_14",
             -8: "MUMPS ran out of its work space; raise mat_mumps_icntl_14",
             -13: "MUMPS could not allocate memory: the problem is too large for this machine",
         }
         cause = causes.get(infog1, "see the MUMPS manual for this INFOG(1) code")
-        return (f"the linear solve failed (KSP reason {reason}, MUMPS INFOG(1) = {infog1}, "
-                f"INFOG(2) = {infog2}): {cause}")
+        return (
+            f"the linear solve failed (KSP reason {reason}, MUMPS INFOG(1) = {infog1}, "
+            f"INFOG(2) = {infog2}): {cause}"
+        )
 
     # -- the loops ---------------------------------------------------------------------
-    def run(self, on_step: Callable[["DLMSolver", int, float], None] | None = None,
-            state: dict | None = None) -> Result:
+    def run(
+        self,
+        on_step: Callable[["DLMSolver", int, float], None] | None = None,
+        state: dict | None = None,
+    ) -> Result:
         """Run pseudo-time stepping (or the steady passes) to convergence.
 
         Args:
@@ -394,17 +432,25 @@ class DLMSolver:
             step += 1
             self.step = step
             if self.comm.rank == 0:
-                logger.info("%s %4d  t_c = %.3e  (%.2f s)", "pass" if steady else "step", step, tc,
-                            time.perf_counter() - t0)
+                logger.info(
+                    "%s %4d  t_c = %.3e  (%.2f s)",
+                    "pass" if steady else "step",
+                    step,
+                    tc,
+                    time.perf_counter() - t0,
+                )
             if on_step is not None:
                 on_step(self, step, tc)
             if tc <= p.tol:
                 return Result(True, step, tcs)
             if not np.isfinite(tc) or tc > 1e6:
-                return Result(False, step, tcs,
-                              f"diverged at step {step} (t_c = {tc:.3e}); use a smaller dt")
+                return Result(
+                    False, step, tcs, f"diverged at step {step} (t_c = {tc:.3e}); use a smaller dt"
+                )
         return Result(
-            False, step, tcs,
+            False,
+            step,
+            tcs,
             f"not converged in max_steps = {p.max_steps} (last t_c = {tcs[-1]:.3e} > tol = "
             f"{p.tol:g}); raise --max-steps, or raise --dt to take larger pseudo-time steps",
         )
