@@ -15,7 +15,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-__all__ = ["SETS", "ConfigError", "Parameters", "load_toml", "parse_mesh"]
+__all__ = ["SETS", "SOLVERS", "ConfigError", "Parameters", "load_toml", "parse_mesh"]
 
 #: The four sets of Table 1: (multipliers over the whole solid, fluid stress in the solid).
 SETS: dict[str, tuple[bool, bool]] = {
@@ -24,6 +24,10 @@ SETS: dict[str, tuple[bool, bool]] = {
     "D_SV": (True, True),
     "B_SV": (False, True),
 }
+
+
+#: Linear solver strategies (see :data:`fsi_dlm.solver.SOLVER_OPTIONS`).
+SOLVERS = ("lu", "reuse", "blr")
 
 
 class ConfigError(ValueError):
@@ -73,6 +77,10 @@ class Parameters:
         tol: Convergence tolerance on t_c (eq. 30).
         max_steps: Pseudo-time steps (or steady fixed-point passes) allowed.
         steady: Solve the fixed point directly instead of pseudo-time stepping.
+        solver: Linear solver strategy: ``lu`` (factorise every step),
+            ``reuse`` (an earlier factorisation preconditions a Krylov solve,
+            refactorised when needed) or ``blr`` (as ``reuse`` with MUMPS
+            block low-rank compression, for large meshes).
         geometry_update: Move the multiplier (and Gauss) points with the solid
             after each step, as the paper does. False keeps them at the
             undeformed positions: the linearised problem, the one the
@@ -95,6 +103,7 @@ class Parameters:
     max_steps: int = 500
     steady: bool = False
     geometry_update: bool = True
+    solver: str = "reuse"
     length: float = 1.0
     height: float = 1.0
     bar_center: float = 0.5
@@ -130,6 +139,8 @@ class Parameters:
         """
         self.fluid = parse_mesh(self.fluid, "fluid")
         self.solid = parse_mesh(self.solid, "solid")
+        if self.solver not in SOLVERS:
+            raise ConfigError(f"solver = {self.solver!r}: must be one of {', '.join(SOLVERS)}")
         if self.set not in SETS:
             raise ConfigError(f"set = {self.set!r}: must be one of {', '.join(SETS)}")
         for name in ("dp", "E", "eta", "dt", "tol", "length", "height", "bar_width", "bar_height"):

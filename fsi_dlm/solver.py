@@ -51,6 +51,22 @@ __all__ = ["DLMSolver", "Result", "SolverError"]
 
 logger = logging.getLogger(__name__)
 
+_MUMPS = {"pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
+_KRYLOV = {"ksp_type": "fgmres", "ksp_rtol": 1e-12, "ksp_atol": 1e-50, "ksp_max_it": 60}
+
+#: PETSc options (prefix ``fsi_dlm_``) of each linear-solver strategy (``Parameters.solver``).
+SOLVER_OPTIONS: dict[str, dict[str, object]] = {
+    # a fresh MUMPS LU factorisation for every solve
+    "lu": {"ksp_type": "preonly", **_MUMPS},
+    # an earlier LU factorisation preconditions FGMRES; refactorise when it stops helping
+    "reuse": {**_KRYLOV, **_MUMPS},
+    # as "reuse", with MUMPS block low-rank compression (less memory and time on big meshes)
+    "blr": {**_KRYLOV, **_MUMPS, "mat_mumps_icntl_35": 1, "mat_mumps_cntl_7": 1e-6},
+}
+
+#: Krylov iterations above which ``reuse``/``blr`` refactorise the current matrix.
+REFACTOR_ITERATIONS = 12
+
 
 class SolverError(RuntimeError):
     """A numerical failure, described in words (``reason``) with what to change."""
@@ -176,15 +192,17 @@ class DLMSolver:
             self.Z = assembly.diagonal_matrix(comm, 1.0 - own, nW)
             self.N_sT_dt = assembly.diagonal_matrix(comm, -own / params.dt, nW)
         self._coupling: dict[str, PETSc.Mat] = {}
-        self._coo_index: dict[str, tuple] = {}
 
         self.ksp = PETSc.KSP().create(comm)
         self.ksp.setOptionsPrefix(self.prefix)
         opts = PETSc.Options()
-        defaults = {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
+        defaults = SOLVER_OPTIONS[params.solver]
         for k, val in {**defaults, **(petsc_options or {})}.items():
             opts[self.prefix + k] = val
         self.ksp.setFromOptions()
+        self._P: PETSc.Mat | None = None  # the matrix whose factorisation the KSP holds
+        self.factorisations = 0
+        self.krylov_iterations = 0
         self._x = PETSc.Vec().createNest(
             [f.x.petsc_vec for f in (self.v, self.p, self.du, self.dps, self.lam)], comm=comm
         )
@@ -220,13 +238,13 @@ class DLMSolver:
 
     # -- coupling ----------------------------------------------------------------------
     def _coo_mat(self, name: str, coo, rows, cols) -> PETSc.Mat:
-        """Build (or refill, when the sparsity is unchanged everywhere) a coupling block."""
-        old = self._coo_index.get(name)
-        same = old is not None and np.array_equal(old[0], coo[0]) and np.array_equal(old[1], coo[1])
-        same = self.comm.allreduce(same, op=MPI.LAND)
-        A = self._coupling.get(name) if same else None
-        A = assembly.coo_matrix(self.comm, coo, rows, cols, A)
-        self._coupling[name], self._coo_index[name] = A, (coo[0], coo[1])
+        """A new coupling block from triplets.
+
+        Always a new matrix (never refilled in place): a factorised older
+        system matrix may still hold the previous block as its preconditioner.
+        """
+        A = assembly.coo_matrix(self.comm, coo, rows, cols)
+        self._coupling[name] = A
         return A
 
     def update_coupling(self) -> None:
@@ -346,10 +364,7 @@ class DLMSolver:
             b = PETSc.Vec().createNest([self.b_v, zq, self.b_u, zr, zl], comm=self.comm)
             A = self._matrix(steady)
         with self.timings.phase("solve"):
-            self.ksp.setOperators(A)
-            self.ksp.solve(b, self._x)
-        reason = self.ksp.getConvergedReason()
-        A.destroy()
+            reason = self._solve_with(A, b)
         b.destroy()
         if reason < 0:
             raise SolverError(self._factor_failure(reason))
@@ -361,6 +376,39 @@ class DLMSolver:
                 "the solution contains NaN or Inf: the system is (nearly) singular or a parameter "
                 "is extreme; check E, eta, dt and the mesh sizes"
             )
+
+    def _solve_with(self, A: PETSc.Mat, b: PETSc.Vec) -> int:
+        """Solve ``A x = b``, reusing the last factorisation where the strategy allows.
+
+        ``lu``: factorise ``A`` every time. ``reuse``/``blr``: keep the
+        factorisation of an earlier matrix as the preconditioner of a Krylov
+        solve (FGMRES, relative residual 1e-12) and refactorise only when the
+        Krylov iterations exceed ``REFACTOR_ITERATIONS`` or it fails. The
+        matrix changes between steps only through the moved multiplier points,
+        so the old factorisation stays an excellent preconditioner.
+        """
+        reuse = self.params.solver != "lu" and self._P is not None
+        if reuse:
+            self.ksp.setOperators(A, self._P)
+        else:
+            self._factorise(A)
+        self.ksp.solve(b, self._x)
+        reason, its = self.ksp.getConvergedReason(), self.ksp.getIterationNumber()
+        if reuse and (reason < 0 or its > REFACTOR_ITERATIONS):
+            logger.debug("Krylov solve took %d iterations (reason %d): refactorising", its, reason)
+            self.krylov_iterations += its
+            self._factorise(A)
+            self.ksp.solve(b, self._x)
+            reason, its = self.ksp.getConvergedReason(), self.ksp.getIterationNumber()
+        self.krylov_iterations += its
+        return reason
+
+    def _factorise(self, A: PETSc.Mat) -> None:
+        if self._P is not None and self._P is not A:
+            self._P.destroy()
+        self.ksp.setOperators(A, A)
+        self._P = A
+        self.factorisations += 1
 
     def _factor_failure(self, reason: int) -> str:
         pc = self.ksp.getPC()
