@@ -13,6 +13,7 @@ printed as one line (on rank 0) with exit code 2 and no traceback.
 
 import argparse
 import importlib
+import re
 import sys
 
 from mpi4py import MPI
@@ -24,6 +25,7 @@ __all__ = ["COMMANDS", "main"]
 #: command name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("fsi_dlm.run", "run the DLM/FD solver for one parameter set"),
+    "reference": ("fsi_dlm.reference", "body-fitted reference solution (linearised steady state)"),
 }
 
 
@@ -49,9 +51,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _attach_negative_values(argv: list[str]) -> list[str]:
+    """``--solid -5x25`` -> ``--solid=-5x25``.
+
+    argparse takes a token such as ``-5x25`` for an unknown option and so
+    would report "expected one argument" instead of the bad value; attached
+    to its option, the value reaches validation, which names it.
+    """
+    out: list[str] = []
+    for tok in argv:
+        prev = out[-1] if out else ""
+        if prev.startswith("--") and "=" not in prev and re.match(r"^-[\d.]", tok):
+            out[-1] = f"{prev}={tok}"
+        else:
+            out.append(tok)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse ``argv`` and run the command; returns the exit code."""
     comm = MPI.COMM_WORLD
+    argv = _attach_negative_values(list(sys.argv[1:] if argv is None else argv))
     try:
         args = build_parser().parse_args(argv)
         return int(importlib.import_module(COMMANDS[args.command][0]).main(args) or 0)
