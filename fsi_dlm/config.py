@@ -158,7 +158,9 @@ class Parameters:
             raise ConfigError(f"bar_center = {self.bar_center!r}: must be a number") from None
         if not math.isfinite(self.bar_center):
             raise ConfigError(f"bar_center = {self.bar_center!r}: must be finite")
-        if isinstance(self.max_steps, bool) or int(self.max_steps) != self.max_steps:
+        if isinstance(self.max_steps, str) and self.max_steps.strip().isdigit():
+            self.max_steps = int(self.max_steps)
+        if not isinstance(self.max_steps, int) or isinstance(self.max_steps, bool):
             raise ConfigError(f"max_steps = {self.max_steps!r}: must be a positive integer")
         self.max_steps = int(self.max_steps)
         if self.max_steps < 1:

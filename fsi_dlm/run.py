@@ -191,14 +191,6 @@ def resolve_parameters(args: argparse.Namespace) -> Parameters:
     for name in ("steady", "geometry_update"):
         if getattr(args, name, None) is not None:
             values[name] = getattr(args, name)
-    for name in ("max_steps",):
-        if isinstance(values.get(name), str):
-            try:
-                values[name] = int(values[name])
-            except ValueError:
-                raise ConfigError(
-                    f"{name} = {values[name]!r}: must be a positive integer"
-                ) from None
     return Parameters.from_dict(values, source=source)
 
 

@@ -411,18 +411,28 @@ class DLMSolver:
         self.factorisations += 1
 
     def _factor_failure(self, reason: int) -> str:
-        pc = self.ksp.getPC()
+        """Words for a failed linear solve: the KSP reason and MUMPS' INFOG(1), INFOG(2)."""
+        p = self.params
+        if reason == PETSc.KSP.ConvergedReason.DIVERGED_NANORINF:
+            return (
+                f"NaN or Inf appeared in the linear solve (KSP reason {reason}): the system is "
+                f"singular or a parameter is extreme (E = {p.E:g}, eta = {p.eta:g}, dt = {p.dt:g}); "
+                "use values of order one relative to each other"
+            )
         try:
-            F = pc.getFactorMatrix()
+            F = self.ksp.getPC().getFactorMatrix()
             infog1, infog2 = F.getMumpsInfog(1), F.getMumpsInfog(2)
         except PETSc.Error:
             infog1 = infog2 = None
         causes = {
             -10: "the matrix is numerically singular (collocation too dense for the fluid mesh, "
             "or a multiplier at a pinned node)",
-            -9: "MUMPS ran out of its work space; raise mat_mumps_icntl_14",
-            -8: "MUMPS ran out of its work space; raise mat_mumps_icntl_14",
+            -9: "MUMPS ran out of its work space (or the matrix holds Inf); "
+            "raise -mat_mumps_icntl_14",
+            -8: "MUMPS ran out of its work space; raise -mat_mumps_icntl_14",
             -13: "MUMPS could not allocate memory: the problem is too large for this machine",
+            -19: "MUMPS needs more memory than -mat_mumps_icntl_23 allows",
+            -20: "MUMPS needs more memory than -mat_mumps_icntl_23 allows",
         }
         cause = causes.get(infog1, "see the MUMPS manual for this INFOG(1) code")
         return (
