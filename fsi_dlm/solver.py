@@ -416,8 +416,8 @@ class DLMSolver:
         if reason == PETSc.KSP.ConvergedReason.DIVERGED_NANORINF:
             return (
                 f"NaN or Inf appeared in the linear solve (KSP reason {reason}): the system is "
-                f"singular or a parameter is extreme (E = {p.E:g}, eta = {p.eta:g}, dt = {p.dt:g}); "
-                "use values of order one relative to each other"
+                f"singular or a parameter is extreme (E = {p.E:g}, eta = {p.eta:g}, "
+                f"dt = {p.dt:g}); use values of order one relative to each other"
             )
         try:
             F = self.ksp.getPC().getFactorMatrix()
