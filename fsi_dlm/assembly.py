@@ -38,7 +38,14 @@ import dolfinx.la.petsc
 from dolfinx import fem
 from fsi_dlm.coupling import COO
 
-__all__ = ["coo_matrix", "diagonal_matrix", "layout", "nest_matrix", "zero_vector"]
+__all__ = [
+    "FlatLayout",
+    "coo_matrix",
+    "diagonal_matrix",
+    "layout",
+    "nest_matrix",
+    "zero_vector",
+]
 
 
 def layout(V: fem.FunctionSpace) -> tuple[int, int]:
@@ -119,3 +126,33 @@ def nest_matrix(blocks: list[list[PETSc.Mat | None]], comm: MPI.Comm) -> PETSc.M
     A = PETSc.Mat().createNest(blocks, comm=comm)
     A.assemble()
     return A
+
+
+class FlatLayout:
+    """Copies between the blocks of a nest vector and one flat (AIJ-ordered) vector.
+
+    ``MatConvert`` of a MatNest to AIJ orders the rows of each process block by
+    block (the default nest index sets), so the flat local array is the
+    concatenation of the blocks' local arrays. MUMPS solves about four times
+    faster on flat vectors than through VecNest, so the system is solved in
+    this layout.
+
+    Args:
+        blocks: The block vectors (e.g. the solution functions' PETSc vectors).
+    """
+
+    def __init__(self, blocks: list[PETSc.Vec]):
+        sizes = [v.getLocalSize() for v in blocks]
+        self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+
+    def to_flat(self, blocks: list[PETSc.Vec], flat: PETSc.Vec) -> None:
+        """Copy the owned entries of ``blocks`` into ``flat``."""
+        a = flat.getArray()
+        for v, o0, o1 in zip(blocks, self.offsets[:-1], self.offsets[1:]):
+            a[o0:o1] = v.getArray(readonly=True)
+
+    def from_flat(self, flat: PETSc.Vec, blocks: list[PETSc.Vec]) -> None:
+        """Copy ``flat`` into the owned entries of ``blocks`` (ghosts not updated)."""
+        a = flat.getArray(readonly=True)
+        for v, o0, o1 in zip(blocks, self.offsets[:-1], self.offsets[1:]):
+            v.getArray()[:] = a[o0:o1]

@@ -47,6 +47,7 @@ __all__ = [
     "fluid_stress_coo",
     "locate_points",
     "multiplier_mask",
+    "owned_cell_tree",
     "pull_back",
     "tabulate_at",
 ]
@@ -123,12 +124,28 @@ def pull_back(
     return X, _jacobian(nodes, X)
 
 
-def locate_points(msh: dmesh.Mesh, points: npt.NDArray[np.float64]) -> npt.NDArray[np.int32]:
+def owned_cell_tree(msh: dmesh.Mesh) -> geometry.BoundingBoxTree:
+    """Bounding-box tree of the cells this process owns (build once per mesh; reuse).
+
+    Note:
+        Collective.
+    """
+    tdim = msh.topology.dim
+    num_owned = msh.topology.index_map(tdim).size_local
+    return geometry.bb_tree(msh, tdim, entities=np.arange(num_owned, dtype=np.int32), padding=1e-12)
+
+
+def locate_points(
+    msh: dmesh.Mesh,
+    points: npt.NDArray[np.float64],
+    tree: geometry.BoundingBoxTree | None = None,
+) -> npt.NDArray[np.int32]:
     """Claim each of a replicated set of points for exactly one process and cell.
 
     Args:
         msh: The (fluid) mesh.
         points: The same points on every process, ``shape=(n, 2 or 3)``.
+        tree: :func:`owned_cell_tree` of ``msh`` (built here if not given).
 
     Returns:
         For each point, the local index of the owned cell that holds it if this
@@ -141,12 +158,11 @@ def locate_points(msh: dmesh.Mesh, points: npt.NDArray[np.float64]) -> npt.NDArr
         Collective.
     """
     comm = msh.comm
-    tdim = msh.topology.dim
     n = points.shape[0]
     x = np.zeros((n, 3))
     x[:, : points.shape[1]] = points
-    num_owned = msh.topology.index_map(tdim).size_local
-    tree = geometry.bb_tree(msh, tdim, entities=np.arange(num_owned, dtype=np.int32), padding=1e-12)
+    if tree is None:
+        tree = owned_cell_tree(msh)
     candidates = geometry.compute_collisions_points(tree, x)
     colliding = geometry.compute_colliding_cells(msh, candidates, x)
     offsets = colliding.offsets
@@ -289,6 +305,7 @@ def collocation_coo(
     bcs: list[fem.DirichletBC],
     points: npt.NDArray[np.float64],
     multiplier_nodes: npt.NDArray[np.int64],
+    tree: geometry.BoundingBoxTree | None = None,
 ) -> tuple[COO, npt.NDArray[np.int32]]:
     """Triplets of ``N_f``: fluid velocity basis at the multiplier points.
 
@@ -301,6 +318,7 @@ def collocation_coo(
         bcs: Fluid Dirichlet conditions.
         points: Current multiplier positions, replicated, ``(n, 2)``.
         multiplier_nodes: Global solid node index of each point, replicated.
+        tree: :func:`owned_cell_tree` of the fluid mesh, to reuse.
 
     Returns:
         ``(rows, cols, vals)`` for the points this process claims, and the
@@ -310,7 +328,7 @@ def collocation_coo(
         Collective (point location).
     """
     msh = V.mesh
-    cells = locate_points(msh, points)
+    cells = locate_points(msh, points, tree)
     mine = np.flatnonzero(cells >= 0)
     c = cells[mine]
     X, J = pull_back(msh, c, points[mine])
@@ -405,6 +423,7 @@ def fluid_stress_coo(
     quad: SolidQuadrature,
     points: npt.NDArray[np.float64],
     eta: float,
+    tree: geometry.BoundingBoxTree | None = None,
 ) -> tuple[COO, COO]:
     """Triplets of the I and P blocks of eq. (29) (SV sets).
 
@@ -419,6 +438,7 @@ def fluid_stress_coo(
         quad: Solid Gauss points.
         points: Current positions of the Gauss points (``quad.positions``).
         eta: Viscosity.
+        tree: :func:`owned_cell_tree` of the fluid mesh, to reuse.
 
     Returns:
         ``(I, P)`` triplets, rows in the solid space, columns in ``V`` and ``Q``.
@@ -427,7 +447,7 @@ def fluid_stress_coo(
         Collective.
     """
     msh = V.mesh
-    cells = locate_points(msh, points)
+    cells = locate_points(msh, points, tree)
     mine = np.flatnonzero(cells >= 0)
     c = cells[mine]
     X, J = pull_back(msh, c, points[mine])

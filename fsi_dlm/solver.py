@@ -42,6 +42,7 @@ from fsi_dlm.coupling import (
     SolidQuadrature,
     collocation_coo,
     fluid_stress_coo,
+    owned_cell_tree,
 )
 from fsi_dlm.forms import elasticity_blocks, inlet_traction, prestress, stokes_blocks
 from fsi_dlm.mesh import INLET, WALL, create_fluid_mesh, create_solid_mesh
@@ -52,7 +53,7 @@ __all__ = ["DLMSolver", "Result", "SolverError"]
 logger = logging.getLogger(__name__)
 
 _MUMPS = {"pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
-_KRYLOV = {"ksp_type": "fgmres", "ksp_rtol": 1e-12, "ksp_atol": 1e-50, "ksp_max_it": 60}
+_KRYLOV = {"ksp_type": "fgmres", "ksp_rtol": 1e-10, "ksp_atol": 1e-50, "ksp_max_it": 60}
 
 #: PETSc options (prefix ``fsi_dlm_``) of each linear-solver strategy (``Parameters.solver``).
 SOLVER_OPTIONS: dict[str, dict[str, object]] = {
@@ -183,6 +184,7 @@ class DLMSolver:
             self._zeros = [assembly.zero_vector(V) for V in (self.Q, self.R, self.W)]
 
         with t.phase("coupling"):
+            self.fluid_tree = owned_cell_tree(fm)
             self.multipliers = MultiplierPoints(self.W, params.bar_box, params.distributed)
             self.quadrature = SolidQuadrature(self.W, self.bcs_s) if params.fluid_stress else None
             mask = self.multipliers.mask.astype(float)
@@ -200,12 +202,15 @@ class DLMSolver:
         for k, val in {**defaults, **(petsc_options or {})}.items():
             opts[self.prefix + k] = val
         self.ksp.setFromOptions()
+        # start each Krylov solve from the previous step's solution (it changes little)
+        self.ksp.setInitialGuessNonzero(params.solver != "lu")
         self._P: PETSc.Mat | None = None  # the matrix whose factorisation the KSP holds
         self.factorisations = 0
         self.krylov_iterations = 0
-        self._x = PETSc.Vec().createNest(
-            [f.x.petsc_vec for f in (self.v, self.p, self.du, self.dps, self.lam)], comm=comm
-        )
+        self._unknowns = [f.x.petsc_vec for f in (self.v, self.p, self.du, self.dps, self.lam)]
+        self._flat = assembly.FlatLayout(self._unknowns)
+        self._xf: PETSc.Vec | None = None  # flat solution (kept: the next initial guess)
+        self._bf: PETSc.Vec | None = None  # flat right-hand side
         self.checked_collocation = False
 
     # -- sizes -------------------------------------------------------------------------
@@ -259,13 +264,19 @@ class DLMSolver:
         with self.timings.phase("coupling"):
             lV, lQ, lW = (assembly.layout(S) for S in (self.V, self.Q, self.W))
             x = self.multipliers.positions(moved)
-            coo, _ = collocation_coo(self.V, self.bcs_f, x, self.multipliers.nodes)
+            coo, _ = collocation_coo(self.V, self.bcs_f, x, self.multipliers.nodes, self.fluid_tree)
             self._coo_mat("N_f", coo, lV, lW)
             self._coo_mat("N_fT", (coo[1], coo[0], coo[2]), lW, lV)
             if self.quadrature is not None:
                 xq = self.quadrature.positions(moved)
                 I, P = fluid_stress_coo(
-                    self.V, self.Q, self.bcs_f, self.quadrature, xq, self.params.eta
+                    self.V,
+                    self.Q,
+                    self.bcs_f,
+                    self.quadrature,
+                    xq,
+                    self.params.eta,
+                    self.fluid_tree,
                 )
                 self._coo_mat("I", I, lW, lV)
                 self._coo_mat("P", P, lW, lQ)
@@ -354,35 +365,82 @@ class DLMSolver:
             Collective.
         """
         with self.timings.phase("assembly"):
-            with self.b_u.localForm() as loc:
-                loc.set(0.0)
-            if not steady:
-                dolfinx.fem.petsc.assemble_vector(self.b_u, self._L_u)
-                self.b_u.ghostUpdate(PETSc.InsertMode.ADD, PETSc.ScatterMode.REVERSE)
-                dolfinx.fem.petsc.set_bc(self.b_u, self.bcs_s)
-            zq, zr, zl = self._zeros
-            b = PETSc.Vec().createNest([self.b_v, zq, self.b_u, zr, zl], comm=self.comm)
-            A = self._matrix(steady)
-        with self.timings.phase("solve"):
-            reason = self._solve_with(A, b)
-        b.destroy()
+            A_nest, b_nest = self._system(steady)
+            # MUMPS factorises a MatNest too, but solves ~4x slower through VecNest
+            # (measured); the nest is converted in place to one AIJ matrix.
+            A = A_nest.convert(PETSc.Mat.Type.AIJ)
+            if self._xf is None:
+                self._xf, self._bf = A.createVecs()
+                self._xf.set(0.0)
+            self._flat.to_flat(b_nest.getNestSubVecs(), self._bf)
+            b_nest.destroy()
+        reason = self._solve_with(A, self._bf)
         if reason < 0:
             raise SolverError(self._factor_failure(reason))
+        self._flat.from_flat(self._xf, self._unknowns)
         for f in (self.v, self.p, self.du, self.dps, self.lam):
             f.x.scatter_forward()
-        norm = self._x.norm()
+        norm = self._xf.norm()
         if not np.isfinite(norm):
             raise SolverError(
                 "the solution contains NaN or Inf: the system is (nearly) singular or a parameter "
                 "is extreme; check E, eta, dt and the mesh sizes"
             )
 
+    def _system(self, steady: bool) -> tuple[PETSc.Mat, PETSc.Vec]:
+        """The nest matrix and right-hand side at the current configuration."""
+        with self.b_u.localForm() as loc:
+            loc.set(0.0)
+        if not steady:
+            dolfinx.fem.petsc.assemble_vector(self.b_u, self._L_u)
+            self.b_u.ghostUpdate(PETSc.InsertMode.ADD, PETSc.ScatterMode.REVERSE)
+            dolfinx.fem.petsc.set_bc(self.b_u, self.bcs_s)
+        zq, zr, zl = self._zeros
+        b = PETSc.Vec().createNest([self.b_v, zq, self.b_u, zr, zl], comm=self.comm)
+        return self._matrix(steady), b
+
+    def direct_solve_seconds(self) -> tuple[float, float]:
+        """Time one fresh MUMPS factorisation and one solve of the current system.
+
+        The cost floor of the method, for benchmarks: a new KSP (``preonly``,
+        LU, MUMPS) on the matrix of the current configuration. The solver's
+        own state is left untouched.
+
+        Returns:
+            ``(factorisation_s, solve_s)``, the maximum over processes.
+
+        Note:
+            Collective.
+        """
+        A, b = self._system(self.params.steady)
+        x = PETSc.Vec().createNest([v.duplicate() for v in b.getNestSubVecs()], comm=self.comm)
+        ksp = PETSc.KSP().create(self.comm)
+        ksp.setOptionsPrefix("fsi_dlm_baseline_")
+        opts = PETSc.Options()
+        for k, val in SOLVER_OPTIONS["lu"].items():
+            opts["fsi_dlm_baseline_" + k] = val
+        ksp.setFromOptions()
+        ksp.setOperators(A)
+        self.comm.Barrier()
+        t0 = time.perf_counter()
+        ksp.getPC().setUp()
+        t1 = time.perf_counter()
+        ksp.solve(b, x)
+        t2 = time.perf_counter()
+        times = (
+            self.comm.allreduce(t1 - t0, op=MPI.MAX),
+            self.comm.allreduce(t2 - t1, op=MPI.MAX),
+        )
+        for obj in (ksp, x, b, A):
+            obj.destroy()
+        return times
+
     def _solve_with(self, A: PETSc.Mat, b: PETSc.Vec) -> int:
         """Solve ``A x = b``, reusing the last factorisation where the strategy allows.
 
         ``lu``: factorise ``A`` every time. ``reuse``/``blr``: keep the
         factorisation of an earlier matrix as the preconditioner of a Krylov
-        solve (FGMRES, relative residual 1e-12) and refactorise only when the
+        solve (FGMRES, relative residual 1e-10) and refactorise only when the
         Krylov iterations exceed ``REFACTOR_ITERATIONS`` or it fails. The
         matrix changes between steps only through the moved multiplier points,
         so the old factorisation stays an excellent preconditioner.
@@ -392,15 +450,20 @@ class DLMSolver:
             self.ksp.setOperators(A, self._P)
         else:
             self._factorise(A)
-        self.ksp.solve(b, self._x)
+        with self.timings.phase("solve"):
+            self.ksp.solve(b, self._xf)
         reason, its = self.ksp.getConvergedReason(), self.ksp.getIterationNumber()
         if reuse and (reason < 0 or its > REFACTOR_ITERATIONS):
             logger.debug("Krylov solve took %d iterations (reason %d): refactorising", its, reason)
             self.krylov_iterations += its
             self._factorise(A)
-            self.ksp.solve(b, self._x)
+            with self.timings.phase("solve"):
+                self.ksp.solve(b, self._xf)
             reason, its = self.ksp.getConvergedReason(), self.ksp.getIterationNumber()
         self.krylov_iterations += its
+        logger.debug(
+            "linear solve: %d Krylov iterations, %d factorisations so far", its, self.factorisations
+        )
         return reason
 
     def _factorise(self, A: PETSc.Mat) -> None:
@@ -408,6 +471,8 @@ class DLMSolver:
             self._P.destroy()
         self.ksp.setOperators(A, A)
         self._P = A
+        with self.timings.phase("factorisation"):
+            self.ksp.setUp()
         self.factorisations += 1
 
     def _factor_failure(self, reason: int) -> str:
