@@ -19,9 +19,10 @@ the points to the deformed configuration until the displacement changes by
 less than ``tol`` (relative).
 """
 
+import contextlib
 import logging
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
 from mpi4py import MPI
@@ -64,6 +65,29 @@ SOLVER_OPTIONS: dict[str, dict[str, object]] = {
     # as "reuse", with MUMPS block low-rank compression (less memory and time on big meshes)
     "blr": {**_KRYLOV, **_MUMPS, "mat_mumps_icntl_35": 1, "mat_mumps_cntl_7": 1e-6},
 }
+
+
+@contextlib.contextmanager
+def _petsc_options(prefix: str, options: dict[str, object]) -> Iterator[None]:
+    """Put ``options`` (under ``prefix``) in PETSc's global database for the enclosed block.
+
+    The database is process-wide: options left in it would leak into every
+    later solver of the same process (a test suite, a study). Options the
+    user already set (``PETSC_OPTIONS``, the command line) win and are kept.
+    """
+    db = PETSc.Options()
+    added = []
+    for key, value in options.items():
+        name = prefix + key
+        if not db.hasName(name):
+            db[name] = value
+            added.append(name)
+    try:
+        yield
+    finally:
+        for name in added:
+            db.delValue(name)
+
 
 #: Krylov iterations above which ``reuse``/``blr`` refactorise the current matrix.
 REFACTOR_ITERATIONS = 12
@@ -197,11 +221,9 @@ class DLMSolver:
 
         self.ksp = PETSc.KSP().create(comm)
         self.ksp.setOptionsPrefix(self.prefix)
-        opts = PETSc.Options()
-        defaults = SOLVER_OPTIONS[params.solver]
-        for k, val in {**defaults, **(petsc_options or {})}.items():
-            opts[self.prefix + k] = val
-        self.ksp.setFromOptions()
+        self._options = {**SOLVER_OPTIONS[params.solver], **(petsc_options or {})}
+        with _petsc_options(self.prefix, self._options):
+            self.ksp.setFromOptions()
         # start each Krylov solve from the previous step's solution (it changes little)
         self.ksp.setInitialGuessNonzero(params.solver != "lu")
         self._P: PETSc.Mat | None = None  # the matrix whose factorisation the KSP holds
@@ -412,26 +434,27 @@ class DLMSolver:
         Note:
             Collective.
         """
-        A, b = self._system(self.params.steady)
-        x = PETSc.Vec().createNest([v.duplicate() for v in b.getNestSubVecs()], comm=self.comm)
+        A, b_nest = self._system(self.params.steady)
+        A.convert(PETSc.Mat.Type.AIJ)  # in place, as in solve()
+        x, b = A.createVecs()
+        self._flat.to_flat(b_nest.getNestSubVecs(), b)
         ksp = PETSc.KSP().create(self.comm)
-        ksp.setOptionsPrefix("fsi_dlm_baseline_")
-        opts = PETSc.Options()
-        for k, val in SOLVER_OPTIONS["lu"].items():
-            opts["fsi_dlm_baseline_" + k] = val
-        ksp.setFromOptions()
-        ksp.setOperators(A)
-        self.comm.Barrier()
-        t0 = time.perf_counter()
-        ksp.getPC().setUp()
-        t1 = time.perf_counter()
+        prefix = "fsi_dlm_baseline_"
+        ksp.setOptionsPrefix(prefix)
+        with _petsc_options(prefix, SOLVER_OPTIONS["lu"]):
+            ksp.setFromOptions()
+            ksp.setOperators(A)
+            self.comm.Barrier()
+            t0 = time.perf_counter()
+            ksp.setUp()
+            t1 = time.perf_counter()
         ksp.solve(b, x)
         t2 = time.perf_counter()
         times = (
             self.comm.allreduce(t1 - t0, op=MPI.MAX),
             self.comm.allreduce(t2 - t1, op=MPI.MAX),
         )
-        for obj in (ksp, x, b, A):
+        for obj in (ksp, x, b, b_nest, A):
             obj.destroy()
         return times
 
@@ -471,8 +494,8 @@ class DLMSolver:
             self._P.destroy()
         self.ksp.setOperators(A, A)
         self._P = A
-        with self.timings.phase("factorisation"):
-            self.ksp.setUp()
+        with self.timings.phase("factorisation"), _petsc_options(self.prefix, self._options):
+            self.ksp.setUp()  # MUMPS reads its mat_mumps_* options here
         self.factorisations += 1
 
     def _factor_failure(self, reason: int) -> str:
