@@ -76,7 +76,9 @@ def test_interrupt_and_resume(n_run, n_resume, sig, uninterrupted, tmp_path):
     for k in ("ux", "uy", "eps11", "eps22"):
         a, b = np.asarray(resumed["left_side"][k]), np.asarray(uninterrupted["left_side"][k])
         assert np.max(np.abs(a - b)) <= 1e-10 * np.max(np.abs(b)), k
-    np.testing.assert_allclose(resumed["tc"], uninterrupted["tc"], rtol=1e-6)
+    # t_c at the end is an increment 1e5 times smaller than the first; the Krylov
+    # tolerance (1e-10 of the whole system) shows in it at about 1e-5 relative
+    np.testing.assert_allclose(resumed["tc"], uninterrupted["tc"], rtol=1e-4)
 
 
 @pytest.mark.skip_in_parallel
