@@ -10,8 +10,9 @@ Everything is nondimensional, in the units of the run parameters
 the units of the channel size (``height = 1`` by default), pressure, stress,
 ``dp``, ``E`` and ``eta`` in one stress unit, velocity in length per time with
 the time unit ``eta / (stress unit)``, the shear rate in 1 / time; strain is
-dimensionless. The multipliers are forces per unit area of the bar (stress
-units times length): the point forces at the collocation points (their sum is the force of the fluid on the bar, see :func:`fsi_dlm.postprocess.force_on_bar`).
+dimensionless. The multipliers are point forces (stress units times
+length) at the collocation points; their sum is the force of the fluid on
+the bar (:func:`fsi_dlm.postprocess.force_on_bar`).
 
 What XDMF can carry (checked with dolfinx 0.11's ``XDMFFile.write_function``):
 Lagrange functions of the mesh geometry degree (here degree 1, nodal data)
