@@ -26,6 +26,7 @@ __all__ = ["COMMANDS", "main"]
 COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("fsi_dlm.run", "run the DLM/FD solver for one parameter set"),
     "reference": ("fsi_dlm.reference", "body-fitted reference solution (linearised steady state)"),
+    "convergence": ("fsi_dlm.convergence", "DLM/FD vs body-fitted on refined mesh pairs, rates"),
 }
 
 
