@@ -87,10 +87,9 @@ $(STAMP): pyproject.toml
 demo: venv
 	$(MPIRUN) $(PY) demos/channel_bar.py
 
-# `ruff format --check .` is not run yet: part of the package is not
-# ruff-formatted (see README, Verification).
 lint: venv
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
 
 test: lint
 	$(PY) -m pytest -q tests

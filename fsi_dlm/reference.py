@@ -127,14 +127,20 @@ def aligned_cells(value: float, cells_per_unit: int, name: str) -> int:
 
 def _grid(params: Parameters, cells_per_unit: int) -> tuple[int, int]:
     """Check the grid alignment and return the parent grid's ``(nx, ny)``."""
-    if isinstance(cells_per_unit, bool) or int(cells_per_unit) != cells_per_unit \
-            or cells_per_unit < 1:
+    if (
+        isinstance(cells_per_unit, bool)
+        or int(cells_per_unit) != cells_per_unit
+        or cells_per_unit < 1
+    ):
         raise ConfigError(f"cells_per_unit = {cells_per_unit!r}: must be a positive integer")
     (x0, _), (x1, y1) = params.bar_box
     nx = aligned_cells(params.length, cells_per_unit, "length")
     ny = aligned_cells(params.height, cells_per_unit, "height")
-    for value, name in ((x0, "bar left edge x_c - w/2"), (x1, "bar right edge x_c + w/2"),
-                        (y1, "bar_height")):
+    for value, name in (
+        (x0, "bar left edge x_c - w/2"),
+        (x1, "bar right edge x_c + w/2"),
+        (y1, "bar_height"),
+    ):
         aligned_cells(value, cells_per_unit, name)
     return nx, ny
 
@@ -162,7 +168,9 @@ def create_meshes(
     nx, ny = _grid(params, cells_per_unit)
     (x0, _), (x1, y1) = params.bar_box
     parent = dmesh.create_rectangle(
-        comm, [np.array([0.0, 0.0]), np.array([params.length, params.height])], [nx, ny],
+        comm,
+        [np.array([0.0, 0.0]), np.array([params.length, params.height])],
+        [nx, ny],
         dmesh.CellType.quadrilateral,
     )
     tdim = parent.topology.dim
@@ -207,8 +215,9 @@ def _parent_dofs(
     dist = np.linalg.norm(xv[dv][:, :, None, :] - xp[dp][:, None, :, :], axis=3)
     perm = np.argmin(dist, axis=2)
     h = np.linalg.norm(xv[dv][:, 0] - xv[dv][:, -1], axis=1)
-    if not np.all(np.take_along_axis(dist, perm[:, :, None], axis=2)[:, :, 0]
-                  <= 1e-10 * h[:, None]):
+    if not np.all(
+        np.take_along_axis(dist, perm[:, :, None], axis=2)[:, :, 0] <= 1e-10 * h[:, None]
+    ):
         raise RuntimeError("submesh and parent dofs do not coincide")
     mapped = np.take_along_axis(dp, perm, axis=1)
     keep = flag[dv]
@@ -225,8 +234,11 @@ def _solve(a, b: PETSc.Vec, x: PETSc.Vec, bcs, name: str) -> None:
     prefix = f"{_PREFIX}{name}_"
     ksp.setOptionsPrefix(prefix)
     opts = PETSc.Options()
-    for k, v in {"ksp_type": "preonly", "pc_type": "lu",
-                 "pc_factor_mat_solver_type": "mumps"}.items():
+    for k, v in {
+        "ksp_type": "preonly",
+        "pc_type": "lu",
+        "pc_factor_mat_solver_type": "mumps",
+    }.items():
         if not opts.hasName(prefix + k):
             opts[prefix + k] = v
     ksp.setOperators(A)
@@ -303,8 +315,9 @@ def solve_reference(
         parent, fm, fluid_cells, sm, solid_cells = create_meshes(comm, params, cells_per_unit)
 
     def on_bar(x):
-        side = (np.isclose(x[0], x0, atol=tol) | np.isclose(x[0], x1, atol=tol)) \
-            & (x[1] <= y1 + tol)
+        side = (np.isclose(x[0], x0, atol=tol) | np.isclose(x[0], x1, atol=tol)) & (
+            x[1] <= y1 + tol
+        )
         top = np.isclose(x[1], y1, atol=tol) & (x[0] >= x0 - tol) & (x[0] <= x1 + tol)
         return side | top
 
@@ -416,9 +429,11 @@ def solve_reference(
         T = fem.functionspace(sm, ("Lagrange", 2, (3,)))
         tt = ufl.TestFunction(T)
         num = dolfinx.fem.petsc.assemble_vector(
-            fem.form(ufl.inner(strain_components(u), tt) * ufl.dx))
-        den = dolfinx.fem.petsc.assemble_vector(fem.form(ufl.inner(ufl.as_vector(
-            [1.0, 1.0, 1.0]), tt) * ufl.dx))
+            fem.form(ufl.inner(strain_components(u), tt) * ufl.dx)
+        )
+        den = dolfinx.fem.petsc.assemble_vector(
+            fem.form(ufl.inner(ufl.as_vector([1.0, 1.0, 1.0]), tt) * ufl.dx)
+        )
         for vec in (num, den):
             vec.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         num.pointwiseDivide(num, den)
@@ -446,8 +461,12 @@ def solve_reference(
         def size(S):
             return S.dofmap.index_map.size_global * S.dofmap.index_map_bs
 
-        dofs = {"fluid_velocity": size(V), "fluid_pressure": size(Q),
-                "solid_displacement": size(W), "solid_pressure": size(R)}
+        dofs = {
+            "fluid_velocity": size(V),
+            "fluid_pressure": size(Q),
+            "solid_displacement": size(W),
+            "solid_pressure": size(R),
+        }
         dofs["fluid"] = dofs["fluid_velocity"] + dofs["fluid_pressure"]
         dofs["solid"] = dofs["solid_displacement"] + dofs["solid_pressure"]
         dofs["total"] = dofs["fluid"] + dofs["solid"]
@@ -464,8 +483,13 @@ def solve_reference(
             "eps22": et[:, 1].tolist(),
             "eps12": et[:, 2].tolist(),
         },
-        "top_left": {"x": x0, "y": y1, "ux": float(uxy[-1, 0]), "uy": float(uxy[-1, 1]),
-                     "du": float(du[-1])},
+        "top_left": {
+            "x": x0,
+            "y": y1,
+            "ux": float(uxy[-1, 0]),
+            "uy": float(uxy[-1, 1]),
+            "du": float(du[-1]),
+        },
         "force_on_bar": {"x": float(total_force[0]), "y": float(total_force[1])},
         "load_on_solid": {"x": float(load_total[0]), "y": float(load_total[1])},
         "max_displacement": umax,
@@ -531,24 +555,44 @@ PARAMETER_OPTIONS: dict[str, tuple[str, str]] = {
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``python -m fsi_dlm reference``."""
     defaults = Parameters()
-    parser.add_argument("--cells-per-unit", type=str, default="160", metavar="N",
-                        help="grid cells per unit length; the bar edges must be on grid lines")
+    parser.add_argument(
+        "--cells-per-unit",
+        type=str,
+        default="160",
+        metavar="N",
+        help="grid cells per unit length; the bar edges must be on grid lines",
+    )
     for flag, (name, help_) in PARAMETER_OPTIONS.items():
-        parser.add_argument(flag, dest=name, type=str, default=argparse.SUPPRESS,
-                            metavar=name.upper(),
-                            help=f"{help_} (default {getattr(defaults, name)})")
+        parser.add_argument(
+            flag,
+            dest=name,
+            type=str,
+            default=argparse.SUPPRESS,
+            metavar=name.upper(),
+            help=f"{help_} (default {getattr(defaults, name)})",
+        )
     for which in ("fluid", "solid"):
-        parser.add_argument(f"--{which}-element", choices=list(ELEMENTS), default="TH",
-                            help=f"{which} element pair: " + "; ".join(
-                                f"{k}: {v}" for k, v in ELEMENTS.items()))
-    parser.add_argument("--output", type=Path, default=Path("results/reference"),
-                        help="results folder (summary.json)")
+        parser.add_argument(
+            f"--{which}-element",
+            choices=list(ELEMENTS),
+            default="TH",
+            help=f"{which} element pair: " + "; ".join(f"{k}: {v}" for k, v in ELEMENTS.items()),
+        )
+    parser.add_argument(
+        "--output",
+        type=Path,
+        default=Path("results/reference"),
+        help="results folder (summary.json)",
+    )
     parser.add_argument("--quiet", action="store_true", help="log warnings and errors only")
 
 
 def _parameters(args: argparse.Namespace) -> tuple[Parameters, int]:
-    values = {name: getattr(args, name) for name, _ in PARAMETER_OPTIONS.values()
-              if getattr(args, name, None) is not None}
+    values = {
+        name: getattr(args, name)
+        for name, _ in PARAMETER_OPTIONS.values()
+        if getattr(args, name, None) is not None
+    }
     params = Parameters.from_dict(values, source="command line")
     text = str(args.cells_per_unit)
     if not text.strip().isdigit() or int(text) < 1:
@@ -610,23 +654,48 @@ def main(args: argparse.Namespace) -> int:
     """Entry point of ``python -m fsi_dlm reference``; returns the exit code."""
     comm = MPI.COMM_WORLD
     level = logging.WARNING if args.quiet else logging.INFO
-    logging.basicConfig(level=level if comm.rank == 0 else logging.ERROR,
-                        format="%(asctime)s fsi_dlm: %(message)s", datefmt="%H:%M:%S", force=True)
+    logging.basicConfig(
+        level=level if comm.rank == 0 else logging.ERROR,
+        format="%(asctime)s fsi_dlm: %(message)s",
+        datefmt="%H:%M:%S",
+        force=True,
+    )
     timings = Timings()
     params, cells = _parameters(args)
     _grid(params, cells)
     _prepare_output(args.output, comm)
-    logger.info("body-fitted reference: %d cells per unit length, fluid %s, solid %s, "
-                "%d process(es)", cells, args.fluid_element, args.solid_element, comm.size)
-    result = solve_reference(params, cells, comm, fluid_element=args.fluid_element,
-                             solid_element=args.solid_element, timings=timings)
+    logger.info(
+        "body-fitted reference: %d cells per unit length, fluid %s, solid %s, %d process(es)",
+        cells,
+        args.fluid_element,
+        args.solid_element,
+        comm.size,
+    )
+    result = solve_reference(
+        params,
+        cells,
+        comm,
+        fluid_element=args.fluid_element,
+        solid_element=args.solid_element,
+        timings=timings,
+    )
     top, f = result["top_left"], result["force_on_bar"]
-    logger.info("%d unknowns; top-left |u| = %.6e (ux %.4e, uy %.4e); force on bar (%.6f, %.6f)",
-                result["dofs"]["total"], top["du"], top["ux"], top["uy"], f["x"], f["y"])
+    logger.info(
+        "%d unknowns; top-left |u| = %.6e (ux %.4e, uy %.4e); force on bar (%.6f, %.6f)",
+        result["dofs"]["total"],
+        top["du"],
+        top["ux"],
+        top["uy"],
+        f["x"],
+        f["y"],
+    )
     summary = write_summary(args.output, params, result, comm)
     if "against_shipped_reference" in summary:
         c = summary["against_shipped_reference"]
-        logger.info("against the shipped reference: top-left %+.3e, max over y >= 0.05 %.3e",
-                    c["top_left"], c["max_profile"])
+        logger.info(
+            "against the shipped reference: top-left %+.3e, max over y >= 0.05 %.3e",
+            c["top_left"],
+            c["max_profile"],
+        )
     logger.info("%.1f s; results in %s", result["timings"]["total_s"], args.output / "summary.json")
     return 0

@@ -125,8 +125,13 @@ def test_q2p1_fluid(reference):
 
 @pytest.mark.parametrize(
     "changes, cells",
-    [({"bar_center": 0.51}, 20), ({}, 5), ({"bar_height": 0.52}, 20), ({"length": 1.01}, 40),
-     ({}, 0)],
+    [
+        ({"bar_center": 0.51}, 20),
+        ({}, 5),
+        ({"bar_height": 0.52}, 20),
+        ({"length": 1.01}, 40),
+        ({}, 0),
+    ],
 )
 def test_not_aligned(changes, cells):
     params = Parameters(**changes).validate()
@@ -142,12 +147,21 @@ def test_unknown_element():
 
 
 def test_command(tempdir):
-    rc = cli.main(["reference", "--cells-per-unit", "20", "--output", str(tempdir / "ref"),
-                   "--quiet"])
+    rc = cli.main(
+        ["reference", "--cells-per-unit", "20", "--output", str(tempdir / "ref"), "--quiet"]
+    )
     assert rc == 0
     summary = json.loads((tempdir / "ref" / "summary.json").read_text())
-    for key in ("converged", "parameters", "dofs", "mpi_size", "timings", "left_side",
-                "force_on_bar", "top_left"):
+    for key in (
+        "converged",
+        "parameters",
+        "dofs",
+        "mpi_size",
+        "timings",
+        "left_side",
+        "force_on_bar",
+        "top_left",
+    ):
         assert key in summary
     assert summary["converged"] is True
     assert summary["mpi_size"] == MPI.COMM_WORLD.size
@@ -159,7 +173,11 @@ def test_command(tempdir):
 
 def test_command_bad_input(tempdir):
     out = tempdir / "bad"
-    assert cli.main(["reference", "--cells-per-unit", "20", "--bar-center", "0.51",
-                     "--output", str(out)]) == 2
+    assert (
+        cli.main(
+            ["reference", "--cells-per-unit", "20", "--bar-center", "0.51", "--output", str(out)]
+        )
+        == 2
+    )
     assert cli.main(["reference", "--cells-per-unit", "x", "--output", str(out)]) == 2
     assert not (out / "summary.json").exists()
