@@ -100,7 +100,9 @@ if comm.rank == 0:
 # -
 
 # Self-checks: the run converged, and the DLM/FD answer is within 10 % of the
-# body-fitted one at this mesh (about -3 % is expected, PROBLEM.md).
+# body-fitted one at this mesh (about -3 % is expected: the solid's Q1-P0
+# resolution dominates the error at the paper's meshes, see the README's
+# Verification section).
 
 assert summary["converged"], summary["reason"]
 np.testing.assert_allclose(top, ref["du"][-1], rtol=0.10)

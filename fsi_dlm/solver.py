@@ -5,7 +5,7 @@
 # SPDX-License-Identifier:    MIT
 """The DLM/FD solver: set-up, pseudo-time loop (section 4.3) and steady mode.
 
-Pseudo-time (the paper's algorithm, as read in PROBLEM.md): at each step the
+Pseudo-time (the paper's algorithm, sections 4.2-4.3, eqs. 9 and 26-30): at each step the
 unknowns are the fluid velocity and pressure, the solid displacement and
 pressure *increments* and the multipliers; the constraint row is
 ``N_f^T v = u_inc / dt`` at the current multiplier points and the solid row

@@ -79,7 +79,7 @@ def test_multipliers_balance_load(steady_sets):
 def test_steady_matches_pseudo_time(steady_sets):
     """Pseudo-time stepping (dt = 1e-3) converges to the steady fixed point within 0.1 %."""
     _, r, prof = solve(set="D_V", dt=1e-3)
-    assert 20 <= r.steps <= 40  # PROBLEM.md: 27 steps at F(50x50)/S(5x25)
+    assert 20 <= r.steps <= 40  # independent prototype: 27 steps at F(50x50)/S(5x25)
     assert rel(prof["du"], steady_sets["D_V"][2]["du"]) < 1e-3
 
 
@@ -146,7 +146,7 @@ def test_base_case_reference(name):
     """Fixed reference displacement at the paper's base pair F(50x50)/S(5x25), steady mode.
 
     Independent source: the body-fitted top-left |u| = 2.2463e-4 (shipped
-    data). PROBLEM.md's independent prototypes of this discretisation found
+    data). Independent prototypes of this discretisation (project brief) found
     -3.1 % (D_V) and -3.4 % (B_V); we require -5 % < error < 0.
     Regression (this code's own output when written, not an independent
     check): top-left |u| 2.1828e-4 (D_V), 2.1762e-4 (B_V), 2.1851e-4 (D_SV),
