@@ -25,6 +25,7 @@ __all__ = ["COMMANDS", "main"]
 #: command name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("fsi_dlm.run", "run the DLM/FD solver for one parameter set"),
+    "study": ("fsi_dlm.studies", "run a parameter study of the paper (Figs. 2-9), four sets"),
     "reference": ("fsi_dlm.reference", "body-fitted reference solution (linearised steady state)"),
     "convergence": ("fsi_dlm.convergence", "DLM/FD vs body-fitted on refined mesh pairs, rates"),
 }
