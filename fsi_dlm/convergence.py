@@ -56,7 +56,6 @@ why; the rates use the others), 2 on bad input.
 """
 
 import argparse
-import csv
 import io
 import json
 import logging
@@ -72,7 +71,7 @@ import numpy.typing as npt
 
 from fsi_dlm import __version__
 from fsi_dlm.config import SETS, ConfigError, Parameters, parse_mesh
-from fsi_dlm.io import atomic_write_bytes, atomic_write_json, atomic_write_text
+from fsi_dlm.io import atomic_write_bytes, atomic_write_json, atomic_write_text, csv_bytes
 from fsi_dlm.reference import PARAMETER_OPTIONS as REFERENCE_FIELDS
 from fsi_dlm.reference import aligned_cells, solve_reference, write_summary
 from fsi_dlm.reference_data import bodyfitted_base
@@ -568,20 +567,6 @@ def markdown_table(record: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _csv(rows: list[dict[str, Any]]) -> bytes:
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(CSV_COLUMNS)
-    for r in rows:
-        w.writerow(
-            [
-                f"{v:.6g}" if isinstance(v, float) else "" if v is None else v
-                for v in (r.get(k) for k in CSV_COLUMNS)
-            ]
-        )
-    return buf.getvalue().encode()
-
-
 def _figure(record: dict[str, Any]) -> bytes:
     """Errors against ``h_f`` on log-log axes, with the least-squares lines."""
     import matplotlib
@@ -637,7 +622,7 @@ def _write_outputs(record: dict[str, Any], outdir: Path, comm: MPI.Comm, draw: b
     if draw:
         record["files"].append("convergence.png")
     if comm.rank == 0:
-        atomic_write_bytes(outdir / "convergence.csv", _csv(record["pairs"]))
+        atomic_write_bytes(outdir / "convergence.csv", csv_bytes(record["pairs"], CSV_COLUMNS))
         if draw:
             atomic_write_bytes(outdir / "convergence.png", _figure(record))
     comm.Barrier()

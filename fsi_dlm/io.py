@@ -10,15 +10,24 @@ over the final name (``os.replace`` is atomic on POSIX), so a run killed at
 any moment never leaves a half-written file under the final name.
 """
 
+import csv
+import io
 import json
 import os
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from mpi4py import MPI
 
-__all__ = ["atomic_write_bytes", "atomic_write_json", "atomic_write_text", "to_toml"]
+__all__ = [
+    "atomic_write_bytes",
+    "atomic_write_json",
+    "atomic_write_text",
+    "csv_bytes",
+    "to_toml",
+]
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> None:
@@ -73,3 +82,21 @@ def to_toml(d: dict[str, Any], header: str = "") -> str:
     lines = [f"# {h}" for h in header.splitlines()] if header else []
     lines += [f"{k} = {_toml_value(v)}" for k, v in d.items()]
     return "\n".join(lines) + "\n"
+
+
+def csv_bytes(rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> bytes:
+    """A table of dictionaries as CSV: one row each, the given columns in order.
+
+    Floats are written with 6 significant digits, ``None`` as an empty cell.
+    """
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(columns)
+    for r in rows:
+        w.writerow(
+            [
+                f"{v:.6g}" if isinstance(v, float) else "" if v is None else v
+                for v in (r.get(k) for k in columns)
+            ]
+        )
+    return buf.getvalue().encode()

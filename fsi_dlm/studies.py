@@ -51,7 +51,6 @@ the tables, atomically.
 """
 
 import argparse
-import csv
 import dataclasses
 import io
 import json
@@ -71,7 +70,7 @@ import ufl
 from dolfinx import fem, geometry
 from fsi_dlm import __version__, checkpoint
 from fsi_dlm.config import SETS, ConfigError, Parameters
-from fsi_dlm.io import atomic_write_bytes
+from fsi_dlm.io import atomic_write_bytes, csv_bytes
 from fsi_dlm.reference_data import bodyfitted_base
 from fsi_dlm.run import Interrupted, parse_petsc_options, run_case, setup_logging
 
@@ -952,25 +951,11 @@ CASE_COLUMNS = (
 )
 
 
-def _csv(rows: list[dict], columns) -> bytes:
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(columns)
-    for r in rows:
-        w.writerow(
-            [
-                f"{v:.6g}" if isinstance(v, float) else "" if v is None else v
-                for v in (r.get(k) for k in columns)
-            ]
-        )
-    return buf.getvalue().encode()
-
-
 def _write_outputs(record: dict, outdir: Path, figures_dir: Path, draw: bool) -> list[str]:
     """Tables (CSV, JSON) and figures of a study, rank 0 only; returns the file names."""
     name = record["study"]
     files = {}
-    files[f"{name}_cases.csv"] = _csv(record["cases"], CASE_COLUMNS)
+    files[f"{name}_cases.csv"] = csv_bytes(record["cases"], CASE_COLUMNS)
     prof_rows = []
     for r in record["cases"]:
         p = r["profile"]
@@ -979,7 +964,7 @@ def _write_outputs(record: dict, outdir: Path, figures_dir: Path, draw: bool) ->
                 {"case": r["case"], "set": r["set"], "label": r["label"]}
                 | {k: p[k][i] for k in ("y", "ux", "uy", "du", "eps11", "eps22")}
             )
-    files[f"{name}_profiles.csv"] = _csv(
+    files[f"{name}_profiles.csv"] = csv_bytes(
         prof_rows, ("case", "set", "label", "y", "ux", "uy", "du", "eps11", "eps22")
     )
     if name == "flow":
@@ -992,7 +977,7 @@ def _write_outputs(record: dict, outdir: Path, figures_dir: Path, draw: bool) ->
                         {"case": r["case"], "set": r["set"], "line": line, "s": s, "gamma": g}
                         | {"residual": res.get(round(s, 12)), "v_boundary": v}
                     )
-        files["flow_shear_lines.csv"] = _csv(
+        files["flow_shear_lines.csv"] = csv_bytes(
             line_rows, ("case", "set", "line", "s", "gamma", "residual", "v_boundary")
         )
     if draw:
