@@ -237,6 +237,10 @@ class DLMSolver:
             self.Z = assembly.diagonal_matrix(comm, 1.0 - own, nW)
             self.N_sT_dt = assembly.diagonal_matrix(comm, -own / params.dt, nW)
         self._coupling: dict[str, PETSc.Mat] = {}
+        self._coo_index: dict[str, tuple] = {}
+        self._pattern_changed = True
+        self._same_pattern = False  # coupling sparsity unchanged since the last build
+        self._A: PETSc.Mat | None = None  # AIJ system matrix of the last solve
 
         self.ksp = PETSc.KSP().create(comm)
         self.ksp.setOptionsPrefix(self.prefix)
@@ -288,7 +292,12 @@ class DLMSolver:
 
         Always a new matrix (never refilled in place): a factorised older
         system matrix may still hold the previous block as its preconditioner.
+        Notes whether the sparsity (the triplets' indices) changed on this process.
         """
+        old = self._coo_index.get(name)
+        if old is None or not (np.array_equal(old[0], coo[0]) and np.array_equal(old[1], coo[1])):
+            self._pattern_changed = True
+        self._coo_index[name] = (coo[0], coo[1])
         A = assembly.coo_matrix(self.comm, coo, rows, cols)
         self._coupling[name] = A
         return A
@@ -303,6 +312,7 @@ class DLMSolver:
             return  # points stay at the undeformed positions: nothing to rebuild
         moved = self.u if self.params.geometry_update else self._u_zero
         with self.timings.phase("coupling"):
+            self._pattern_changed = False
             lV, lQ, lW = (assembly.layout(S) for S in (self.V, self.Q, self.W))
             x = self.multipliers.positions(moved)
             coo, _ = collocation_coo(self.V, self.bcs_f, x, self.multipliers.nodes, self.fluid_tree)
@@ -321,6 +331,7 @@ class DLMSolver:
                 )
                 self._coo_mat("I", I, lW, lV)
                 self._coo_mat("P", P, lW, lQ)
+            self._same_pattern = not self.comm.allreduce(self._pattern_changed, op=MPI.LOR)
         if not self.checked_collocation:
             self.check_collocation()
             self.checked_collocation = True
@@ -408,8 +419,14 @@ class DLMSolver:
         with self.timings.phase("assembly"):
             A_nest, b_nest = self._system(steady)
             # MUMPS factorises a MatNest too, but solves ~4x slower through VecNest
-            # (measured); the nest is converted in place to one AIJ matrix.
-            A = A_nest.convert(PETSc.Mat.Type.AIJ)
+            # (measured); the nest is converted to one AIJ matrix, into the last
+            # one when the sparsity is the same (and it is not the factorised one).
+            if self._A is not None and self._same_pattern and self._A is not self._P:
+                A = A_nest.convert(PETSc.Mat.Type.AIJ, out=self._A)
+                A_nest.destroy()
+            else:
+                A = A_nest.convert(PETSc.Mat.Type.AIJ)  # in place: A_nest becomes A
+            self._A = A
             if self._xf is None:
                 self._xf, self._bf = A.createVecs()
                 self._xf.set(0.0)
