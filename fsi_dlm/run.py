@@ -84,7 +84,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
             flag,
             dest=name,
             type=str,
-            default=None,
+            default=argparse.SUPPRESS,  # absent unless given: the config file may set it
             metavar=name.upper(),
             help=f"{help_} (default {default})",
         )
@@ -93,7 +93,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         dest="steady",
         action="store_const",
         const=True,
-        default=None,
+        default=argparse.SUPPRESS,
         help="solve the fixed point directly instead of pseudo-time stepping",
     )
     parser.add_argument(
@@ -101,10 +101,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         dest="geometry_update",
         action="store_const",
         const=False,
-        default=None,
+        default=argparse.SUPPRESS,
         help="keep the multiplier points at the undeformed bar (linearised problem)",
     )
-    parser.add_argument("--config", type=Path, help="TOML file of parameters (options override it)")
+    parser.add_argument(
+        "--config",
+        type=Path,
+        default=argparse.SUPPRESS,
+        help="TOML file of parameters (options override it)",
+    )
     parser.add_argument("--output", type=Path, default=Path("results/run"), help="results folder")
     parser.add_argument(
         "--overwrite",
@@ -114,6 +119,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--resume",
         type=Path,
+        default=argparse.SUPPRESS,
         metavar="DIR",
         help="continue the run in DIR from its last checkpoint",
     )
@@ -377,27 +383,21 @@ def main(args: argparse.Namespace) -> int:
     """Entry point of ``python -m fsi_dlm run``."""
     comm = MPI.COMM_WORLD
     petsc_options = parse_petsc_options(args.petsc_options or "")
-    if args.resume is not None:
+    supplied = {k for k, v in vars(args).items() if v is not None}
+    if "resume" in supplied:
         outdir = args.resume
         if not (outdir / "config.toml").exists() or not (outdir / checkpoint.FILENAME).exists():
             raise ConfigError(f"resume = {str(outdir)!r}: no config.toml and checkpoint.npz there")
         given = [
-            f
-            for f, (n, _, _) in PARAMETER_OPTIONS.items()
-            if getattr(args, n) is not None and n != "max_steps"
+            f for f, (n, _, _) in PARAMETER_OPTIONS.items() if n in supplied and n != "max_steps"
         ]
-        if (
-            given
-            or args.config is not None
-            or args.steady is not None
-            or args.geometry_update is not None
-        ):
+        if given or "config" in supplied or "steady" in supplied or "geometry_update" in supplied:
             raise ConfigError(
                 f"resume = {str(outdir)!r}: the run's parameters come from its "
                 f"config.toml; only --max-steps may change (got {(given or ['--config'])[0]})"
             )
         values = load_toml(outdir / "config.toml")
-        if args.max_steps is not None:
+        if "max_steps" in supplied:
             values["max_steps"] = args.max_steps
         params = Parameters.from_dict(values, source=f"{outdir}/config.toml")
     else:
@@ -421,7 +421,7 @@ def main(args: argparse.Namespace) -> int:
             checkpoint_every=args.checkpoint_every,
             save_every=args.save_every,
             write_fields=not args.no_fields,
-            resume=args.resume is not None,
+            resume="resume" in supplied,
         )
     except Interrupted as e:
         logger.warning(
