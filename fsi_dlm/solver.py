@@ -53,7 +53,10 @@ __all__ = ["DLMSolver", "Result", "SolverError", "krylov_rtol"]
 
 logger = logging.getLogger(__name__)
 
-_MUMPS = {"pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
+# ICNTL(7) = 6: QAMD ordering. The default (METIS here) spends most of a
+# factorisation in the analysis on these 2D meshes; QAMD cut the whole run by
+# 20-30 % at F(200x200) and F(400x400) (benchmarks/README.md).
+_MUMPS = {"pc_type": "lu", "pc_factor_mat_solver_type": "mumps", "mat_mumps_icntl_7": 6}
 _KRYLOV = {"ksp_type": "fgmres", "ksp_rtol": 1e-10, "ksp_atol": 1e-50, "ksp_max_it": 60}
 
 #: PETSc options (prefix ``fsi_dlm_``) of each linear-solver strategy (``Parameters.solver``).
@@ -250,6 +253,7 @@ class DLMSolver:
         # start each Krylov solve from the previous step's solution (it changes little)
         self.ksp.setInitialGuessNonzero(params.solver != "lu")
         self._P: PETSc.Mat | None = None  # the matrix whose factorisation the KSP holds
+        self._refactor_due = False  # the last Krylov solve needed too many iterations
         self.factorisations = 0
         self.krylov_iterations = 0
         self._unknowns = [f.x.petsc_vec for f in (self.v, self.p, self.du, self.dps, self.lam)]
@@ -499,12 +503,13 @@ class DLMSolver:
 
         ``lu``: factorise ``A`` every time. ``reuse``/``blr``: keep the
         factorisation of an earlier matrix as the preconditioner of a Krylov
-        solve (FGMRES, relative residual 1e-10) and refactorise only when the
-        Krylov iterations exceed ``REFACTOR_ITERATIONS`` or it fails. The
+        solve (FGMRES) and refactorise only when a Krylov solve fails (then
+        solved again at once) or needs more than ``REFACTOR_ITERATIONS``
+        iterations (its answer is kept; the next system is factorised). The
         matrix changes between steps only through the moved multiplier points,
         so the old factorisation stays an excellent preconditioner.
         """
-        reuse = self.params.solver != "lu" and self._P is not None
+        reuse = self.params.solver != "lu" and self._P is not None and not self._refactor_due
         if reuse:
             self.ksp.setOperators(A, self._P)
         else:
@@ -512,13 +517,20 @@ class DLMSolver:
         with self.timings.phase("solve"):
             self.ksp.solve(b, self._xf)
         reason, its = self.ksp.getConvergedReason(), self.ksp.getIterationNumber()
-        if reuse and (reason < 0 or its > REFACTOR_ITERATIONS):
-            logger.debug("Krylov solve took %d iterations (reason %d): refactorising", its, reason)
+        if reuse and reason < 0:
+            logger.debug(
+                "Krylov solve failed (reason %d, %d iterations): refactorising", reason, its
+            )
             self.krylov_iterations += its
             self._factorise(A)
             with self.timings.phase("solve"):
                 self.ksp.solve(b, self._xf)
             reason, its = self.ksp.getConvergedReason(), self.ksp.getIterationNumber()
+        elif reuse and its > REFACTOR_ITERATIONS:
+            # converged, but the preconditioner has aged: keep this solution and
+            # factorise the next system instead
+            logger.debug("Krylov solve took %d iterations: refactorising next time", its)
+            self._refactor_due = True
         self.krylov_iterations += its
         logger.debug(
             "linear solve: %d Krylov iterations, %d factorisations so far", its, self.factorisations
@@ -530,6 +542,7 @@ class DLMSolver:
             self._P.destroy()
         self.ksp.setOperators(A, A)
         self._P = A
+        self._refactor_due = False
         with self.timings.phase("factorisation"), _petsc_options(self.prefix, self._options):
             self.ksp.setUp()  # MUMPS reads its mat_mumps_* options here
         self.factorisations += 1
