@@ -111,7 +111,8 @@ def krylov_rtol(tc: float) -> float:
     return float(np.clip(1e-6 * tc, 1e-10, 1e-3))
 
 
-#: Krylov iterations above which ``reuse``/``blr`` refactorise the current matrix.
+#: Krylov iterations above which ``reuse``/``blr`` refactorise (if that solve also
+#: took longer than the factorisation).
 REFACTOR_ITERATIONS = 12
 
 
@@ -254,6 +255,7 @@ class DLMSolver:
         self.ksp.setInitialGuessNonzero(params.solver != "lu")
         self._P: PETSc.Mat | None = None  # the matrix whose factorisation the KSP holds
         self._refactor_due = False  # the last Krylov solve needed too many iterations
+        self._factor_seconds = 0.0  # what the current factorisation cost
         self.factorisations = 0
         self.krylov_iterations = 0
         self._unknowns = [f.x.petsc_vec for f in (self.v, self.p, self.du, self.dps, self.lam)]
@@ -505,7 +507,8 @@ class DLMSolver:
         factorisation of an earlier matrix as the preconditioner of a Krylov
         solve (FGMRES) and refactorise only when a Krylov solve fails (then
         solved again at once) or needs more than ``REFACTOR_ITERATIONS``
-        iterations (its answer is kept; the next system is factorised). The
+        iterations and more time than the factorisation took (its answer is
+        kept; the next system is factorised). The
         matrix changes between steps only through the moved multiplier points,
         so the old factorisation stays an excellent preconditioner.
         """
@@ -514,9 +517,11 @@ class DLMSolver:
             self.ksp.setOperators(A, self._P)
         else:
             self._factorise(A)
+        t0 = time.perf_counter()
         with self.timings.phase("solve"):
             self.ksp.solve(b, self._xf)
         reason, its = self.ksp.getConvergedReason(), self.ksp.getIterationNumber()
+        krylov_seconds = self.comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
         if reuse and reason < 0:
             logger.debug(
                 "Krylov solve failed (reason %d, %d iterations): refactorising", reason, its
@@ -526,8 +531,9 @@ class DLMSolver:
             with self.timings.phase("solve"):
                 self.ksp.solve(b, self._xf)
             reason, its = self.ksp.getConvergedReason(), self.ksp.getIterationNumber()
-        elif reuse and its > REFACTOR_ITERATIONS:
-            # converged, but the preconditioner has aged: keep this solution and
+        elif reuse and its > REFACTOR_ITERATIONS and krylov_seconds > self._factor_seconds:
+            # converged, but the preconditioner has aged so much that one Krylov
+            # solve costs more than a factorisation: keep this solution and
             # factorise the next system instead
             logger.debug("Krylov solve took %d iterations: refactorising next time", its)
             self._refactor_due = True
@@ -543,8 +549,11 @@ class DLMSolver:
         self.ksp.setOperators(A, A)
         self._P = A
         self._refactor_due = False
+        t0 = time.perf_counter()
         with self.timings.phase("factorisation"), _petsc_options(self.prefix, self._options):
             self.ksp.setUp()  # MUMPS reads its mat_mumps_* options here
+        # the slowest rank's time, so that every rank takes the same decisions
+        self._factor_seconds = self.comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
         self.factorisations += 1
 
     def _factor_failure(self, reason: int) -> str:
