@@ -57,7 +57,6 @@ why; the rates use the others), 2 on bad input.
 
 import argparse
 import io
-import json
 import logging
 import math
 import time
@@ -71,7 +70,13 @@ import numpy.typing as npt
 
 from fsi_dlm import __version__
 from fsi_dlm.config import SETS, ConfigError, Parameters, parse_mesh
-from fsi_dlm.io import atomic_write_bytes, atomic_write_json, atomic_write_text, csv_bytes
+from fsi_dlm.io import (
+    atomic_write_bytes,
+    atomic_write_json,
+    atomic_write_text,
+    csv_bytes,
+    read_json,
+)
 from fsi_dlm.reference import PARAMETER_OPTIONS as REFERENCE_FIELDS
 from fsi_dlm.reference import aligned_cells, solve_reference, write_summary
 from fsi_dlm.reference_data import bodyfitted_base
@@ -258,17 +263,6 @@ def convergence_rates(h: npt.ArrayLike, error: npt.ArrayLike) -> dict[str, Any]:
 
 
 # -- the reference ----------------------------------------------------------------------------
-def _read_json(path: Path, comm: MPI.Comm) -> Any:
-    """``path`` read on rank 0 and broadcast (None if missing or unreadable)."""
-    data = None
-    if comm.rank == 0:
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, ValueError):
-            data = None
-    return comm.bcast(data, root=0)
-
-
 def _check_grid(params: Parameters, cells_per_unit: int) -> None:
     """Raise :class:`ConfigError` unless the channel and the bar edges lie on grid lines."""
     (x0, _), (x1, y1) = params.bar_box
@@ -330,7 +324,7 @@ def load_reference(
         }
     folder = Path(outdir) / "reference"
     wanted = {k: getattr(params, k) for k in _REFERENCE_KEYS}
-    summary = _read_json(folder / "summary.json", comm)
+    summary = read_json(folder / "summary.json", comm)
     reused = (
         summary is not None
         and {k: summary.get("parameters", {}).get(k) for k in _REFERENCE_KEYS} == wanted
@@ -364,7 +358,7 @@ def load_reference(
 # -- running ----------------------------------------------------------------------------------
 def _run_pair(params: Parameters, folder: Path, comm: MPI.Comm) -> tuple[dict[str, Any], bool]:
     """A pair's summary: read back if ``folder`` holds the same case, else run now."""
-    summary = _read_json(folder / "summary.json", comm)
+    summary = read_json(folder / "summary.json", comm)
     if summary is not None and summary.get("parameters") == params.to_dict():
         return summary, True
     summary = run_case(params, folder, comm, checkpoint_every=0, write_fields=False)

@@ -26,6 +26,7 @@ __all__ = [
     "atomic_write_json",
     "atomic_write_text",
     "csv_bytes",
+    "read_json",
     "to_toml",
 ]
 
@@ -100,3 +101,18 @@ def csv_bytes(rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> bytes:
             ]
         )
     return buf.getvalue().encode()
+
+
+def read_json(path: str | Path, comm: MPI.Comm = MPI.COMM_WORLD) -> Any:
+    """``path`` read as JSON on rank 0 and broadcast (``None`` if missing or unreadable).
+
+    Note:
+        Collective.
+    """
+    data = None
+    if comm.rank == 0:
+        try:
+            data = json.loads(Path(path).read_text())
+        except (OSError, ValueError):
+            data = None
+    return comm.bcast(data, root=0)

@@ -70,7 +70,7 @@ import ufl
 from dolfinx import fem, geometry
 from fsi_dlm import __version__, checkpoint
 from fsi_dlm.config import SETS, ConfigError, Parameters
-from fsi_dlm.io import atomic_write_bytes, csv_bytes
+from fsi_dlm.io import atomic_write_bytes, csv_bytes, read_json
 from fsi_dlm.reference_data import bodyfitted_base
 from fsi_dlm.run import Interrupted, parse_petsc_options, run_case, setup_logging
 
@@ -278,17 +278,6 @@ def _idle_barrier(comm: MPI.Comm, poll: float = 0.01) -> None:
         time.sleep(poll)
 
 
-def _read_json(path: Path, comm: MPI.Comm) -> Any:
-    """``path`` read on rank 0 and broadcast (None if missing or unreadable)."""
-    data = None
-    if comm.rank == 0:
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, ValueError):
-            data = None
-    return comm.bcast(data, root=0)
-
-
 def _exists(paths: list[Path], comm: MPI.Comm) -> bool:
     ok = all(p.exists() for p in paths) if comm.rank == 0 else None
     return bool(comm.bcast(ok, root=0))
@@ -328,7 +317,7 @@ def _run_or_load(
         ConfigError: If the folder holds another case's results.
         Interrupted: On SIGINT/SIGTERM, after the case's checkpoint is written.
     """
-    summary = _read_json(folder / "summary.json", comm)
+    summary = read_json(folder / "summary.json", comm)
     expected = case.params.to_dict()
     if summary is not None:
         if not _same_parameters(summary.get("parameters") or {}, expected):
@@ -746,7 +735,7 @@ def _flow_samples_cached(
     case: Case, folder: Path, summary: dict[str, Any], comm: MPI.Comm
 ) -> dict[str, Any]:
     path = folder / "flow_samples.json"
-    data = _read_json(path, comm)
+    data = read_json(path, comm)
     if data is None or not _exists([folder / "flow_zoom.npz"], comm):
         data = flow_samples(case.params, folder, summary["left_side"], comm)
         if comm.rank == 0:
