@@ -447,5 +447,6 @@ def main(args: argparse.Namespace) -> int:
             outdir,
         )
         return 0
-    logger.error("not converged: %s (state so far kept in %s)", summary["reason"], outdir)
+    if comm.rank == 0:  # the other ranks log errors too; this one is collective knowledge
+        logger.error("not converged: %s (state so far kept in %s)", summary["reason"], outdir)
     return 3

@@ -55,8 +55,15 @@ logger = logging.getLogger(__name__)
 
 # ICNTL(7) = 6: QAMD ordering. The default (METIS here) spends most of a
 # factorisation in the analysis on these 2D meshes; QAMD cut the whole run by
-# 20-30 % at F(200x200) and F(400x400) (benchmarks/README.md).
-_MUMPS = {"pc_type": "lu", "pc_factor_mat_solver_type": "mumps", "mat_mumps_icntl_7": 6}
+# 20-30 % at F(200x200) and F(400x400) (benchmarks/README.md). ICNTL(14) = 100:
+# twice MUMPS' estimated work space; with the default 20 %, F(90x90)/S(9x45)
+# on 2 processes failed with INFOG(1) = -9.
+_MUMPS = {
+    "pc_type": "lu",
+    "pc_factor_mat_solver_type": "mumps",
+    "mat_mumps_icntl_7": 6,
+    "mat_mumps_icntl_14": 100,
+}
 _KRYLOV = {"ksp_type": "fgmres", "ksp_rtol": 1e-10, "ksp_atol": 1e-50, "ksp_max_it": 60}
 
 #: PETSc options (prefix ``fsi_dlm_``) of each linear-solver strategy (``Parameters.solver``).
