@@ -74,6 +74,7 @@ from fsi_dlm.config import ConfigError, Parameters
 from fsi_dlm.forms import elasticity_blocks, inlet_traction, stokes_blocks, strain_components
 from fsi_dlm.io import atomic_write_json
 from fsi_dlm.reference_data import bodyfitted_base
+from fsi_dlm.solver import SOLVER_OPTIONS, scoped_options
 from fsi_dlm.timing import Timings
 
 __all__ = [
@@ -226,30 +227,33 @@ def _parent_dofs(
     return v_dofs[first].astype(np.int32), p_dofs[first].astype(np.int32)
 
 
-def _solve(a, b: PETSc.Vec, x: PETSc.Vec, bcs, name: str) -> None:
-    """Assemble the block matrix ``a`` with ``bcs`` and solve ``A x = b`` with MUMPS."""
+def _solve(a, b: PETSc.Vec, functions: list[fem.Function], bcs, name: str) -> None:
+    """Assemble the block matrix ``a`` with ``bcs``; solve ``A x = b`` into ``functions``.
+
+    ``b`` is destroyed. The solver options are those of the DLM/FD solver's
+    ``lu`` strategy, under the prefix ``fsi_dlm_reference_<name>_``.
+    """
     A = dolfinx.fem.petsc.assemble_matrix(a, bcs=bcs, kind="mpi")
     A.assemble()
+    x = dolfinx.fem.petsc.create_vector([f.function_space for f in functions], kind="mpi")
     ksp = PETSc.KSP().create(A.getComm())
     prefix = f"{_PREFIX}{name}_"
     ksp.setOptionsPrefix(prefix)
-    opts = PETSc.Options()
-    for k, v in {
-        "ksp_type": "preonly",
-        "pc_type": "lu",
-        "pc_factor_mat_solver_type": "mumps",
-    }.items():
-        if not opts.hasName(prefix + k):
-            opts[prefix + k] = v
     ksp.setOperators(A)
-    ksp.setFromOptions()
-    ksp.solve(b, x)
+    with scoped_options(prefix, SOLVER_OPTIONS["lu"]):
+        ksp.setFromOptions()
+        ksp.solve(b, x)
     reason = ksp.getConvergedReason()
     ksp.destroy()
     A.destroy()
     if reason < 0:
         raise RuntimeError(f"{name} solve failed (KSP reason {reason})")
     x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+    dolfinx.fem.petsc.assign(x, functions)
+    for f in functions:
+        f.x.scatter_forward()
+    b.destroy()
+    x.destroy()
 
 
 def _block_vector(funcs: list[fem.Function]) -> PETSc.Vec:
@@ -350,13 +354,7 @@ def solve_reference(
         b_f = _block_vector([rhs_v, fem.Function(Q)])
     v, p = fem.Function(V, name="velocity"), fem.Function(Q, name="pressure")
     with t.phase("fluid solve"):
-        x_f = dolfinx.fem.petsc.create_vector([V, Q], kind="mpi")
-        _solve(a_f, b_f, x_f, [bc_f], "fluid")
-        dolfinx.fem.petsc.assign(x_f, [v, p])
-        v.x.scatter_forward()
-        p.x.scatter_forward()
-        b_f.destroy()
-        x_f.destroy()
+        _solve(a_f, b_f, [v, p], [bc_f], "fluid")
 
     # -- reaction forces: residual of the momentum rows without the bar's no-slip ---------
     with t.phase("reaction"):
@@ -417,12 +415,7 @@ def solve_reference(
         b_s = _block_vector([load, fem.Function(R)])
     u, ps = fem.Function(W, name="displacement"), fem.Function(R, name="solid_pressure")
     with t.phase("solid solve"):
-        x_s = dolfinx.fem.petsc.create_vector([W, R], kind="mpi")
-        _solve(a_s, b_s, x_s, [bc_s], "solid")
-        dolfinx.fem.petsc.assign(x_s, [u, ps])
-        u.x.scatter_forward()
-        b_s.destroy()
-        x_s.destroy()
+        _solve(a_s, b_s, [u, ps], [bc_s], "solid")
 
     # -- strains: lumped L2 projection onto vector Q2 -------------------------------------
     with t.phase("strain"):

@@ -49,7 +49,14 @@ from fsi_dlm.forms import elasticity_blocks, inlet_traction, prestress, stokes_b
 from fsi_dlm.mesh import INLET, WALL, create_fluid_mesh, create_solid_mesh
 from fsi_dlm.timing import Timings
 
-__all__ = ["DLMSolver", "Result", "SolverError", "krylov_rtol"]
+__all__ = [
+    "SOLVER_OPTIONS",
+    "DLMSolver",
+    "Result",
+    "SolverError",
+    "krylov_rtol",
+    "scoped_options",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -78,7 +85,7 @@ SOLVER_OPTIONS: dict[str, dict[str, object]] = {
 
 
 @contextlib.contextmanager
-def _petsc_options(prefix: str, options: dict[str, object]) -> Iterator[None]:
+def scoped_options(prefix: str, options: dict[str, object]) -> Iterator[None]:
     """Put ``options`` (under ``prefix``) in PETSc's global database for the enclosed block.
 
     The database is process-wide: options left in it would leak into every
@@ -256,7 +263,7 @@ class DLMSolver:
         self.ksp = PETSc.KSP().create(comm)
         self.ksp.setOptionsPrefix(self.prefix)
         self._options = {**SOLVER_OPTIONS[params.solver], **(petsc_options or {})}
-        with _petsc_options(self.prefix, self._options):
+        with scoped_options(self.prefix, self._options):
             self.ksp.setFromOptions()
         # start each Krylov solve from the previous step's solution (it changes little)
         self.ksp.setInitialGuessNonzero(params.solver != "lu")
@@ -490,7 +497,7 @@ class DLMSolver:
         ksp = PETSc.KSP().create(self.comm)
         prefix = "fsi_dlm_baseline_"
         ksp.setOptionsPrefix(prefix)
-        with _petsc_options(prefix, SOLVER_OPTIONS["lu"]):
+        with scoped_options(prefix, SOLVER_OPTIONS["lu"]):
             ksp.setFromOptions()
             ksp.setOperators(A)
             self.comm.Barrier()
@@ -557,7 +564,7 @@ class DLMSolver:
         self._P = A
         self._refactor_due = False
         t0 = time.perf_counter()
-        with self.timings.phase("factorisation"), _petsc_options(self.prefix, self._options):
+        with self.timings.phase("factorisation"), scoped_options(self.prefix, self._options):
             self.ksp.setUp()  # MUMPS reads its mat_mumps_* options here
         # the slowest rank's time, so that every rank takes the same decisions
         self._factor_seconds = self.comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
