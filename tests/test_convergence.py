@@ -55,20 +55,13 @@ def study_dir(tmp_path_factory) -> Path:
     if comm.rank == 0:
         path.mkdir(parents=True, exist_ok=True)
     comm.Barrier()
-    rc = cli.main(
-        [
-            "convergence",
-            "--output",
-            str(path),
-            "--meshes",
-            MESHES,
-            "--reference-cells",
-            "40",
-            "--quiet",
-        ]
-    )
-    assert rc == 0
+    assert convergence(path, "--reference-cells", "40") == 0
     return path
+
+
+def convergence(out: Path, *args: str) -> int:
+    """The convergence command on the test's mesh pairs, quietly; its exit code."""
+    return cli.main(["convergence", "--output", str(out), "--meshes", MESHES, *args, "--quiet"])
 
 
 def _read(path: Path):
@@ -119,19 +112,7 @@ def test_files_written(study_dir):
 
 def test_rerun_reuses_pairs_and_shipped_reference(study_dir):
     before = _read(study_dir / "convergence.json")
-    rc = cli.main(
-        [
-            "convergence",
-            "--output",
-            str(study_dir),
-            "--meshes",
-            MESHES,
-            "--reference-json",
-            "--no-figure",
-            "--quiet",
-        ]
-    )
-    assert rc == 0
+    assert convergence(study_dir, "--reference-json", "--no-figure") == 0
     after = _read(study_dir / "convergence.json")
     assert all(r["reused"] for r in after["pairs"])
     assert after["reference"]["cells_per_unit"] == 160
@@ -141,19 +122,7 @@ def test_rerun_reuses_pairs_and_shipped_reference(study_dir):
         # the 40 cells/unit reference is 0.46 % below the shipped one at the top
         assert b["top_left_error"] == pytest.approx(a["top_left_error"] - 0.0046, abs=0.002)
     # put the first record back for the other tests, whatever their order
-    rc = cli.main(
-        [
-            "convergence",
-            "--output",
-            str(study_dir),
-            "--meshes",
-            MESHES,
-            "--reference-cells",
-            "40",
-            "--quiet",
-        ]
-    )
-    assert rc == 0
+    assert convergence(study_dir, "--reference-cells", "40") == 0
     again = _read(study_dir / "convergence.json")
     assert again["reference"]["reused"]
     assert [r["l2_error"] for r in again["pairs"]] == [r["l2_error"] for r in before["pairs"]]
