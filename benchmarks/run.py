@@ -19,7 +19,7 @@ form cache. The worker runs the case through :func:`fsi_dlm.run.run_case`
 (the code path of ``python -m fsi_dlm run``, fields and PNG included), then
 frees the solver's factorisation and times one fresh MUMPS LU factorisation
 plus solve of the final system (:meth:`DLMSolver.direct_solve_seconds`, the
-cost floor) and the same on the AIJ matrix the solver itself factorises.
+cost floor) and the same with MUMPS' default options.
 
 The driver writes ``results.json`` and ``results.md`` (see ``README.md`` in
 this folder for every column).
@@ -126,8 +126,8 @@ def worker(
             self._mark = (time.perf_counter(), dict(self.timings.seconds))
             super().update_coupling()
 
-        def solve(self, steady: bool) -> None:
-            super().solve(steady)
+        def solve(self, steady: bool, guess_ratio: float = 0.0) -> None:
+            super().solve(steady, guess_ratio)
             t0, before = self._mark
             rec = {
                 k: self.timings.seconds.get(k, 0.0) - before.get(k, 0.0)
@@ -152,7 +152,7 @@ def worker(
     repeats = [solver.direct_solve_seconds() for _ in range(max(1, baseline_repeats))]
     base_fact = sum(r[0] for r in repeats) / len(repeats)
     base_solve = sum(r[1] for r in repeats) / len(repeats)
-    aij = _aij_baseline(solver, PETSc, MPI)
+    default = _default_mumps_baseline(solver, PETSc, MPI)
     rss_all = _rss_mb()
 
     timings = {k: comm.allreduce(solver.timings.seconds.get(k, 0.0), op=MPI.MAX) for k in PHASES}
@@ -183,7 +183,7 @@ def worker(
             "baseline": {
                 "direct_solve_seconds": {"factorisation_s": base_fact, "solve_s": base_solve},
                 "direct_solve_repeats": repeats,
-                "aij": aij,
+                "mumps_defaults": default,
             },
             "peak_rss_mb": peak_run,
             "peak_rss_with_baseline_mb": peak_all,
@@ -201,26 +201,19 @@ def worker(
     return 0
 
 
-def _aij_baseline(solver, PETSc, MPI) -> dict[str, float] | None:
-    """Fresh MUMPS LU + solve of the final system in the AIJ form the solver solves.
+def _default_mumps_baseline(solver, PETSc, MPI) -> dict[str, float]:
+    """Fresh MUMPS LU + solve of the final system with PETSc's and MUMPS' default options.
 
-    :meth:`DLMSolver.direct_solve_seconds` factorises the MatNest and solves
-    through VecNest; the solver itself converts the nest to AIJ and solves on
-    flat vectors (its solves are faster). This is the same floor in the
-    solver's own layout. Uses the solver's private ``_system`` and ``_flat``;
-    returns None if they change.
+    :meth:`DLMSolver.direct_solve_seconds` uses the solver's own MUMPS options
+    (QAMD ordering, ICNTL(7) = 6), which make one factorisation several times
+    cheaper here; this is the floor a user gets from
+    ``-pc_type lu -pc_factor_mat_solver_type mumps`` alone (METIS ordering).
     """
     comm = solver.comm
-    try:
-        A_nest, b_nest = solver._system(solver.params.steady)
-        A = A_nest.convert(PETSc.Mat.Type.AIJ)
-        x, b = A.createVecs()
-        solver._flat.to_flat(b_nest.getNestSubVecs(), b)
-    except (AttributeError, TypeError) as e:  # pragma: no cover
-        print(f"benchmark: AIJ baseline skipped ({e})", file=sys.stderr)
-        return None
+    A, b = solver.system(solver.params.steady)
+    x = A.createVecRight()
     ksp = PETSc.KSP().create(comm)
-    ksp.setOptionsPrefix("fsi_dlm_bench_aij_")
+    ksp.setOptionsPrefix("fsi_dlm_bench_default_")
     ksp.setType("preonly")
     ksp.getPC().setType("lu")
     ksp.getPC().setFactorSolverType("mumps")
@@ -235,7 +228,7 @@ def _aij_baseline(solver, PETSc, MPI) -> dict[str, float] | None:
         "factorisation_s": comm.allreduce(t1 - t0, op=MPI.MAX),
         "solve_s": comm.allreduce(t2 - t1, op=MPI.MAX),
     }
-    for obj in (ksp, x, b, A, A_nest, b_nest):
+    for obj in (ksp, x, b, A):
         obj.destroy()
     return out
 
@@ -323,10 +316,10 @@ def _derive(rec: dict[str, Any]) -> None:
     floor = b["factorisation_s"] + b["solve_s"]
     rec["baseline_s"] = floor
     rec["ratio"] = rec["solver_total_s"] / floor
-    aij = rec["baseline"].get("aij")
-    if aij:
-        rec["baseline_aij_s"] = aij["factorisation_s"] + aij["solve_s"]
-        rec["ratio_aij"] = rec["solver_total_s"] / rec["baseline_aij_s"]
+    default = rec["baseline"].get("mumps_defaults")
+    if default:
+        rec["baseline_default_s"] = default["factorisation_s"] + default["solve_s"]
+        rec["ratio_default"] = rec["solver_total_s"] / rec["baseline_default_s"]
     log = rec["step_log"]
     shares = [r["coupling"] / r["step"] for r in log if r["step"] > 0]
     total_step = sum(r["step"] for r in log)
@@ -415,7 +408,7 @@ def targets(records: dict[str, dict[str, Any]], fit: dict[str, Any]) -> list[dic
             f"steady F(50x50)/S(5x25) total <= {TARGET_STEADY:g} x one factorisation + solve",
             r["ratio"] <= TARGET_STEADY,
             f"{r['ratio']:.2f} x ({r['solver_total_s']:.2f} s / {r['baseline_s']:.2f} s); "
-            f"{r.get('ratio_aij', float('nan')):.2f} x the AIJ floor",
+            f"{r.get('ratio_default', float('nan')):.2f} x the floor with MUMPS' default options",
         )
     if "p50" in ok:
         r = ok["p50"]
@@ -433,7 +426,8 @@ def targets(records: dict[str, dict[str, Any]], fit: dict[str, Any]) -> list[dic
             f"{r['ratio']:.2f} x ({r['solver_total_s']:.2f} s / {r['baseline_s']:.2f} s, "
             f"{r['steps']} steps, {r['linear_solver']['factorisations']} factorisation(s), "
             f"{r['linear_solver']['krylov_iterations']} FGMRES iterations); "
-            f"{r.get('ratio_aij', float('nan')):.2f} x the AIJ floor{extra}",
+            f"{r.get('ratio_default', float('nan')):.2f} x the floor with MUMPS' default "
+            f"options{extra}",
         )
         if lu:
             d = profile_difference(lu, r)
@@ -617,8 +611,8 @@ def write_markdown(data: dict[str, Any], path: Path) -> None:
         "## Wall time per phase (seconds, maximum over ranks)",
         "",
         "| case | forms | mesh | coupling | colloc. check | assembly | factorisation | solve | "
-        "checkpoint | output | **solver total** | floor: LU + solve | **ratio** | ratio (AIJ "
-        "floor) | peak MB | wall s |",
+        "checkpoint | output | **solver total** | floor: LU + solve | **ratio** | ratio (MUMPS "
+        "defaults floor) | peak MB | wall s |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in recs:
@@ -630,7 +624,7 @@ def write_markdown(data: dict[str, Any], path: Path) -> None:
             f"{_fmt(t['factorisation'])} | {_fmt(t['solve'])} | {_fmt(t['checkpoint'])} | "
             f"{_fmt(t['output'])} | **{_fmt(r['solver_total_s'])}** | "
             f"{_fmt(b['factorisation_s'])} + {_fmt(b['solve_s'])} | **{_fmt(r['ratio'])}** | "
-            f"{_fmt(r.get('ratio_aij'))} | {r['peak_rss_mb']:.0f} | {r['wall_s']:.1f} |"
+            f"{_fmt(r.get('ratio_default'))} | {r['peak_rss_mb']:.0f} | {r['wall_s']:.1f} |"
         )
     lines += [
         "",

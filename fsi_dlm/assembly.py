@@ -23,8 +23,12 @@ mode the ``-N_s^T/dt`` block is absent: the constraint is ``N_f^T v = 0``.
 
 The fluid and solid blocks come from the UFL forms in :mod:`fsi_dlm.forms`
 and are assembled once (the solid is linear and written on its reference
-configuration); the coupling blocks are rebuilt from triplets whenever the
-multiplier points move.
+configuration) and converted, once, into one AIJ matrix (:class:`FlatLayout`
+numbering). The coupling blocks (``N_f``, ``N_f^T``; ``I``, ``P`` for SV
+sets) are rebuilt from triplets whenever the multiplier points move, as one
+small AIJ matrix in the same numbering (:func:`flat_coo`); Krylov products
+use the sum of the two without forming it (:class:`SumOperator`), and only a
+factorisation assembles it.
 """
 
 from mpi4py import MPI
@@ -40,8 +44,10 @@ from fsi_dlm.coupling import COO
 
 __all__ = [
     "FlatLayout",
+    "SumOperator",
     "coo_matrix",
     "diagonal_matrix",
+    "flat_coo",
     "layout",
     "nest_matrix",
     "zero_vector",
@@ -139,11 +145,44 @@ class FlatLayout:
 
     Args:
         blocks: The block vectors (e.g. the solution functions' PETSc vectors).
+        comm: Their communicator (for :meth:`flat_index`).
+
+    Note:
+        Collective.
     """
 
-    def __init__(self, blocks: list[PETSc.Vec]):
+    def __init__(self, blocks: list[PETSc.Vec], comm: MPI.Comm = MPI.COMM_WORLD):
         sizes = [v.getLocalSize() for v in blocks]
         self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+        #: ``(local, global)`` size of the flat vector
+        self.size = (int(self.offsets[-1]), comm.allreduce(int(self.offsets[-1])))
+        # every process's local block sizes: (nprocs, nblocks)
+        all_sizes = np.array(comm.allgather(sizes), dtype=np.int64).reshape(comm.size, -1)
+        zero = np.zeros((1, all_sizes.shape[1]), dtype=np.int64)
+        self._block_starts = np.vstack([zero, np.cumsum(all_sizes, axis=0)])  # (nprocs+1, nb)
+        flat = all_sizes.sum(axis=1)
+        self._flat_starts = np.concatenate([[0], np.cumsum(flat)])[:-1]
+        self._local_offsets = np.hstack(
+            [np.zeros((comm.size, 1), dtype=np.int64), np.cumsum(all_sizes, axis=1)[:, :-1]]
+        )
+
+    def flat_index(self, block: int, index: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
+        """Global flat indices of global indices of block ``block`` (negative ones stay -1).
+
+        Works for indices owned by any process: the flat matrix numbers each
+        process's rows block after block.
+        """
+        index = np.asarray(index, dtype=np.int64)
+        starts = self._block_starts[:, block]
+        # flat = block index + shift of the owning process
+        shift = self._flat_starts + self._local_offsets[:, block] - starts[:-1]
+        if shift.size == 1:
+            flat = index + shift[0]
+        else:
+            owner = np.searchsorted(starts, index, side="right") - 1
+            flat = index + shift[np.clip(owner, 0, shift.size - 1)]
+        flat[index < 0] = -1
+        return flat
 
     def to_flat(self, blocks: list[PETSc.Vec], flat: PETSc.Vec) -> None:
         """Copy the owned entries of ``blocks`` into ``flat``."""
@@ -156,3 +195,58 @@ class FlatLayout:
         a = flat.getArray(readonly=True)
         for v, o0, o1 in zip(blocks, self.offsets[:-1], self.offsets[1:]):
             v.getArray()[:] = a[o0:o1]
+
+
+def flat_coo(layout: FlatLayout, parts: list[tuple[int, int, COO]]) -> COO:
+    """Triplets of several blocks in the flat numbering of ``layout``.
+
+    Args:
+        layout: The flat layout of the system.
+        parts: ``(row_block, col_block, (rows, cols, vals))`` with block-global indices.
+    """
+    if not parts:
+        e = np.zeros(0, dtype=np.int64)
+        return e, e.copy(), np.zeros(0)
+    rows = [layout.flat_index(rb, coo[0]) for rb, _, coo in parts]
+    cols = [layout.flat_index(cb, coo[1]) for _, cb, coo in parts]
+    vals = [np.asarray(coo[2], dtype=np.float64) for _, _, coo in parts]
+    return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+
+
+class SumOperator:
+    """``A + C`` as a PETSc (Python) matrix: a fixed AIJ matrix plus a small changing one.
+
+    The system matrix of a pseudo-time step is the fixed part (fluid, solid
+    and solid-multiplier blocks) plus the coupling blocks at the current
+    multiplier points. Krylov products need only ``A x + C x``; summing the
+    two into one AIJ matrix (a copy of the whole system) is needed only for
+    a factorisation.
+
+    Args:
+        A: The fixed part.
+        C: The changing part (same layout); replace with :attr:`C`.
+    """
+
+    def __init__(self, A: PETSc.Mat, C: PETSc.Mat):
+        self.A, self.C = A, C
+        self.mat = PETSc.Mat().createPython(A.getSizes(), self, comm=A.getComm())
+        self.mat.setUp()
+
+    def mult(self, mat: PETSc.Mat, x: PETSc.Vec, y: PETSc.Vec) -> None:
+        """``y = A x + C x`` (PETSc's callback)."""
+        self.A.mult(x, y)
+        self.C.multAdd(x, y, y)
+
+    def assembled(self) -> PETSc.Mat:
+        """A new AIJ matrix ``A + C``.
+
+        Note:
+            Collective.
+        """
+        S = self.A.copy()
+        S.axpy(1.0, self.C, structure=PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)
+        return S
+
+    def destroy(self) -> None:
+        """Free the Python matrix (not ``A`` or ``C``)."""
+        self.mat.destroy()

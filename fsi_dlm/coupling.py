@@ -74,23 +74,32 @@ def _q1(X: npt.NDArray[np.float64]) -> tuple[npt.NDArray, npt.NDArray]:
     Vertex order is basix's: (0,0), (1,0), (0,1), (1,1).
     """
     s, t = X[:, 0], X[:, 1]
-    N = np.stack([(1 - s) * (1 - t), s * (1 - t), (1 - s) * t, s * t], axis=1)
-    dN = np.stack(
-        [
-            np.stack([-(1 - t), -(1 - s)], axis=1),
-            np.stack([(1 - t), -s], axis=1),
-            np.stack([-t, (1 - s)], axis=1),
-            np.stack([t, s], axis=1),
-        ],
-        axis=1,
-    )
+    N = np.empty((X.shape[0], 4))
+    N[:, 0] = (1 - s) * (1 - t)
+    N[:, 1] = s * (1 - t)
+    N[:, 2] = (1 - s) * t
+    N[:, 3] = s * t
+    dN = np.empty((X.shape[0], 4, 2))
+    dN[:, 0, 0], dN[:, 0, 1] = t - 1, s - 1
+    dN[:, 1, 0], dN[:, 1, 1] = 1 - t, -s
+    dN[:, 2, 0], dN[:, 2, 1] = -t, 1 - s
+    dN[:, 3, 0], dN[:, 3, 1] = t, s
     return N, dN
 
 
 def _jacobian(nodes: npt.NDArray, X: npt.NDArray) -> npt.NDArray[np.float64]:
     """Jacobians ``dx/dX`` ``(n, 2, 2)`` of the Q1 maps at reference points."""
     _, dN = _q1(X)
-    return np.einsum("nai,naj->nij", nodes, dN)
+    return np.matmul(nodes.transpose(0, 2, 1), dN)
+
+
+def _solve2(J: npt.NDArray, r: npt.NDArray) -> npt.NDArray[np.float64]:
+    """``J^-1 r`` for a stack of 2 x 2 systems ``(n, 2, 2)``, ``(n, 2)`` (Cramer's rule)."""
+    det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
+    out = np.empty_like(r)
+    out[:, 0] = (J[:, 1, 1] * r[:, 0] - J[:, 0, 1] * r[:, 1]) / det
+    out[:, 1] = (J[:, 0, 0] * r[:, 1] - J[:, 1, 0] * r[:, 0]) / det
+    return out
 
 
 def pull_back(
@@ -114,9 +123,9 @@ def pull_back(
     X = np.full((cells.size, 2), 0.5)
     for _ in range(20):
         N, _ = _q1(X)
-        r = x[:, :2] - np.einsum("na,nai->ni", N, nodes)
+        r = x[:, :2] - np.matmul(N[:, None, :], nodes)[:, 0, :]
         J = _jacobian(nodes, X)
-        dX = np.linalg.solve(J, r[..., None])[..., 0]
+        dX = _solve2(J, r)
         X = X + dX
         if cells.size == 0 or np.max(np.abs(dX)) < 1e-14:
             break

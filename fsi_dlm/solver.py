@@ -38,6 +38,7 @@ from dolfinx import mesh as dmesh
 from fsi_dlm import assembly
 from fsi_dlm.config import Parameters
 from fsi_dlm.coupling import (
+    COO,
     CollocationError,
     MultiplierPoints,
     SolidQuadrature,
@@ -107,27 +108,33 @@ def scoped_options(prefix: str, options: dict[str, object]) -> Iterator[None]:
 
 
 def krylov_rtol(tc: float) -> float:
-    """Krylov tolerance of a pseudo-time step, from the previous step's t_c.
+    """Krylov tolerance of a pseudo-time step (or steady pass), from the previous t_c.
 
     The pseudo-time iteration corrects itself: the system of a step depends
     only on the accumulated displacement and pressure (prestress, geometry),
     so an inexact increment moves the path, not the fixed point. The solve
     need only be accurate relative to the increment, which shrinks like t_c:
-    ``rtol = 1e-6 t_c``, within [1e-10, 1e-3]. A perturbation made at any step
+    ``rtol = 1e-5 t_c``, within [1e-10, 1e-3]. A perturbation made at any step
     has decayed like t_c by the last one, so two runs that differ in their
     Krylov paths (say, one resumed from a checkpoint with a fresh
-    factorisation) end within about ``1e-6 tol`` times the number of steps of
-    each other. Measured: at F(50x50)/S(5x25), dt = 1e-3, 106 instead of 132
-    Krylov iterations with the profile within 1e-12 of a refactorise-every-step
-    run; at F(20x20)/S(2x10), dt = 1e-4 (214 steps), a run resumed at step 40
-    on 2 processes ends within 1.5e-11 of the uninterrupted one.
+    factorisation) end within about ``1e-5 tol`` times the number of steps of
+    each other. Measured with the extrapolated initial guess of
+    :meth:`DLMSolver.solve`, dt = 1e-3, against refactorising every step:
+    F(50x50)/S(5x25) 33 Krylov iterations in 28 steps (46 with ``1e-6 t_c``),
+    profile within 6e-12; F(100x100)/S(10x50) 37, 7e-12; F(200x200)/S(20x100)
+    44, 9e-12. Steady passes use the same rule (F(50x50): 7 iterations in 3
+    passes, within 1.2e-10 of refactorising every pass).
     """
-    return float(np.clip(1e-6 * tc, 1e-10, 1e-3))
+    return float(np.clip(1e-5 * tc, 1e-10, 1e-3))
 
 
 #: Krylov iterations above which ``reuse``/``blr`` refactorise (if that solve also
 #: took longer than the factorisation).
 REFACTOR_ITERATIONS = 12
+
+
+#: Number of earlier changes the initial guess of a Krylov solve is predicted from.
+GUESS_CHANGES = 2
 
 
 class SolverError(RuntimeError):
@@ -254,11 +261,16 @@ class DLMSolver:
             self.N_s = assembly.diagonal_matrix(comm, -own, nW)  # the -N_s block
             self.Z = assembly.diagonal_matrix(comm, 1.0 - own, nW)
             self.N_sT_dt = assembly.diagonal_matrix(comm, -own / params.dt, nW)
-        self._coupling: dict[str, PETSc.Mat] = {}
-        self._coo_index: dict[str, tuple] = {}
-        self._pattern_changed = True
-        self._same_pattern = False  # coupling sparsity unchanged since the last build
-        self._A: PETSc.Mat | None = None  # AIJ system matrix of the last solve
+        self._unknowns = [f.x.petsc_vec for f in (self.v, self.p, self.du, self.dps, self.lam)]
+        self._flat = assembly.FlatLayout(self._unknowns, comm)
+        self._coo: dict[str, COO] = {}  # coupling triplets (block numbering) of the last build
+        # the coupling blocks (N_f, N_f^T; I, P) in the flat numbering of the system, and
+        # their triplet indices on this process (refilled in place while they stay the same)
+        self._C: PETSc.Mat | None = None
+        self._C_index: tuple[np.ndarray, np.ndarray] | None = None
+        self._fixed: PETSc.Mat | None = None  # AIJ of every other block, built once
+        self._fixed_steady: bool | None = None
+        self._op: assembly.SumOperator | None = None  # fixed + coupling, for Krylov products
 
         self.ksp = PETSc.KSP().create(comm)
         self.ksp.setOptionsPrefix(self.prefix)
@@ -272,10 +284,10 @@ class DLMSolver:
         self._factor_seconds = 0.0  # what the current factorisation cost
         self.factorisations = 0
         self.krylov_iterations = 0
-        self._unknowns = [f.x.petsc_vec for f in (self.v, self.p, self.du, self.dps, self.lam)]
-        self._flat = assembly.FlatLayout(self._unknowns)
         self._xf: PETSc.Vec | None = None  # flat solution (kept: the next initial guess)
         self._bf: PETSc.Vec | None = None  # flat right-hand side
+        self._history: list[np.ndarray] = []  # the last solutions (local flat arrays)
+        self._solves = 0
         self.checked_collocation = False
 
     # -- sizes -------------------------------------------------------------------------
@@ -307,37 +319,21 @@ class DLMSolver:
         return d
 
     # -- coupling ----------------------------------------------------------------------
-    def _coo_mat(self, name: str, coo, rows, cols) -> PETSc.Mat:
-        """A new coupling block from triplets.
-
-        Always a new matrix (never refilled in place): a factorised older
-        system matrix may still hold the previous block as its preconditioner.
-        Notes whether the sparsity (the triplets' indices) changed on this process.
-        """
-        old = self._coo_index.get(name)
-        if old is None or not (np.array_equal(old[0], coo[0]) and np.array_equal(old[1], coo[1])):
-            self._pattern_changed = True
-        self._coo_index[name] = (coo[0], coo[1])
-        A = assembly.coo_matrix(self.comm, coo, rows, cols)
-        self._coupling[name] = A
-        return A
-
     def update_coupling(self) -> None:
         """Rebuild ``N_f`` (and ``I``, ``P``) at the current multiplier and Gauss points.
 
         Note:
             Collective.
         """
-        if self._coupling and not self.params.geometry_update:
+        if self._C is not None and not self.params.geometry_update:
             return  # points stay at the undeformed positions: nothing to rebuild
         moved = self.u if self.params.geometry_update else self._u_zero
         with self.timings.phase("coupling"):
-            self._pattern_changed = False
-            lV, lQ, lW = (assembly.layout(S) for S in (self.V, self.Q, self.W))
             x = self.multipliers.positions(moved)
             coo, _ = collocation_coo(self.V, self.bcs_f, x, self.multipliers.nodes, self.fluid_tree)
-            self._coo_mat("N_f", coo, lV, lW)
-            self._coo_mat("N_fT", (coo[1], coo[0], coo[2]), lW, lV)
+            self._coo = {"N_f": coo}
+            # blocks of eq. (29): 0 v, 1 p, 2 u, 3 p_s, 4 lambda
+            parts = [(0, 4, coo), (4, 0, (coo[1], coo[0], coo[2]))]
             if self.quadrature is not None:
                 xq = self.quadrature.positions(moved)
                 I, P = fluid_stress_coo(
@@ -349,12 +345,31 @@ class DLMSolver:
                     self.params.eta,
                     self.fluid_tree,
                 )
-                self._coo_mat("I", I, lW, lV)
-                self._coo_mat("P", P, lW, lQ)
-            self._same_pattern = not self.comm.allreduce(self._pattern_changed, op=MPI.LOR)
+                parts += [(2, 0, I), (2, 1, P)]
+            self._set_coupling(assembly.flat_coo(self._flat, parts))
         if not self.checked_collocation:
             self.check_collocation()
             self.checked_collocation = True
+
+    def _set_coupling(self, coo: COO) -> None:
+        """Put the coupling triplets (flat numbering) into :attr:`_C`, in place if possible.
+
+        Refilling in place is safe: the factorised matrix is a separate sum
+        (:meth:`SumOperator.assembled`), not a view of ``_C``.
+        """
+        rows, cols, _ = coo
+        old = self._C_index
+        same = old is not None and np.array_equal(old[0], rows) and np.array_equal(old[1], cols)
+        same = self.comm.allreduce(same, op=MPI.LAND)
+        if same:
+            assembly.coo_matrix(self.comm, coo, self._flat.size, self._flat.size, A=self._C)
+            return
+        if self._C is not None:
+            self._C.destroy()
+        self._C = assembly.coo_matrix(self.comm, coo, self._flat.size, self._flat.size)
+        self._C_index = (rows, cols)
+        if self._op is not None:
+            self._op.C = self._C
 
     def check_collocation(self) -> None:
         """Refuse collocation points that the fluid velocity space cannot carry.
@@ -371,8 +386,13 @@ class DLMSolver:
             Collective.
         """
         with self.timings.phase("collocation check"):
-            NfT, Nf = self._coupling["N_fT"], self._coupling["N_f"]
+            coo = self._coo["N_f"]
+            lV, lW = assembly.layout(self.V), assembly.layout(self.W)
+            Nf = assembly.coo_matrix(self.comm, coo, lV, lW)
+            NfT = assembly.coo_matrix(self.comm, (coo[1], coo[0], coo[2]), lW, lV)
             M = NfT.matMult(Nf)
+            Nf.destroy()
+            NfT.destroy()
             M.axpy(1.0, self.Z, structure=PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)
             ksp = PETSc.KSP().create(self.comm)
             ksp.setOperators(M)
@@ -413,22 +433,69 @@ class DLMSolver:
             )
 
     # -- one linear solve --------------------------------------------------------------
-    def _matrix(self, steady: bool) -> PETSc.Mat:
-        c = self._coupling
-        blocks = [
-            [self.K_f, self.G_f, None, None, c["N_f"]],
-            [self.G_fT, None, None, None, None],
-            [c.get("I"), c.get("P"), self.K_s, self.G_s, self.N_s],
-            [None, None, self.G_sT, None, None],
-            [c["N_fT"], None, None if steady else self.N_sT_dt, None, self.Z],
-        ]
-        return assembly.nest_matrix(blocks, self.comm)
+    def _fixed_matrix(self, steady: bool) -> PETSc.Mat:
+        """AIJ matrix of the blocks that never change (all but the coupling blocks), built once.
 
-    def solve(self, steady: bool) -> None:
+        The nest is converted to one AIJ matrix (MUMPS solves about four times
+        faster on flat vectors than through VecNest, measured); its rows are
+        numbered block after block on each process (:class:`assembly.FlatLayout`).
+        """
+        if self._fixed is None or self._fixed_steady != steady:
+            if self._fixed is not None:
+                self._fixed.destroy()
+            blocks = [
+                [self.K_f, self.G_f, None, None, None],
+                [self.G_fT, None, None, None, None],
+                [None, None, self.K_s, self.G_s, self.N_s],
+                [None, None, self.G_sT, None, None],
+                [None, None, None if steady else self.N_sT_dt, None, self.Z],
+            ]
+            A = assembly.nest_matrix(blocks, self.comm)
+            self._fixed = A.convert(PETSc.Mat.Type.AIJ)  # in place: A becomes AIJ
+            self._fixed_steady = steady
+            if self._op is not None:
+                self._op.destroy()
+            self._op = assembly.SumOperator(self._fixed, self._C)
+        self._op.C = self._C
+        return self._fixed
+
+    def _rhs(self, steady: bool, b: PETSc.Vec) -> None:
+        """The right-hand side at the current state, into the flat vector ``b``."""
+        with self.b_u.localForm() as loc:
+            loc.set(0.0)
+        if not steady:
+            dolfinx.fem.petsc.assemble_vector(self.b_u, self._L_u)
+            self.b_u.ghostUpdate(PETSc.InsertMode.ADD, PETSc.ScatterMode.REVERSE)
+            dolfinx.fem.petsc.set_bc(self.b_u, self.bcs_s)
+        zq, zr, zl = self._zeros
+        self._flat.to_flat([self.b_v, zq, self.b_u, zr, zl], b)
+
+    def system(self, steady: bool) -> tuple[PETSc.Mat, PETSc.Vec]:
+        """The assembled system matrix (AIJ, flat numbering) and right-hand side, now.
+
+        New objects, to be destroyed by the caller; the solver itself
+        assembles the whole matrix only to factorise it.
+
+        Note:
+            Collective.
+        """
+        self._fixed_matrix(steady)
+        A = self._op.assembled()
+        b = A.createVecLeft()
+        self._rhs(steady, b)
+        return A, b
+
+    def solve(self, steady: bool, guess_ratio: float = 0.0) -> None:
         """Assemble and solve the system at the current configuration.
 
         The solution goes to ``v, p, du, dps, lam`` (in steady mode ``du, dps``
         hold the total displacement and pressure).
+
+        Args:
+            steady: Solve the steady system (constraint ``N_f^T v = 0``).
+            guess_ratio: Krylov strategies: start from the last solution
+                extrapolated along the last change, ``y + r (y - y_prev)``;
+                ``r`` is the ratio of the last two changes (0: the last solution).
 
         Raises:
             SolverError: If the factorisation fails or the solution is not finite.
@@ -437,24 +504,17 @@ class DLMSolver:
             Collective.
         """
         with self.timings.phase("assembly"):
-            A_nest, b_nest = self._system(steady)
-            # MUMPS factorises a MatNest too, but solves ~4x slower through VecNest
-            # (measured); the nest is converted to one AIJ matrix, into the last
-            # one when the sparsity is the same (and it is not the factorised one).
-            if self._A is not None and self._same_pattern and self._A is not self._P:
-                A = A_nest.convert(PETSc.Mat.Type.AIJ, out=self._A)
-                A_nest.destroy()
-            else:
-                A = A_nest.convert(PETSc.Mat.Type.AIJ)  # in place: A_nest becomes A
-            self._A = A
+            self._fixed_matrix(steady)
             if self._xf is None:
-                self._xf, self._bf = A.createVecs()
+                self._xf, self._bf = self._fixed.createVecs()
                 self._xf.set(0.0)
-            self._flat.to_flat(b_nest.getNestSubVecs(), self._bf)
-            b_nest.destroy()
-        reason = self._solve_with(A, self._bf)
+            self._rhs(steady, self._bf)
+        if self.params.solver != "lu" and self._solves >= 1:
+            self._extrapolate(guess_ratio)
+        reason = self._solve_with(self._bf)
         if reason < 0:
             raise SolverError(self._factor_failure(reason))
+        self._solves += 1
         self._flat.from_flat(self._xf, self._unknowns)
         for f in (self.v, self.p, self.du, self.dps, self.lam):
             f.x.scatter_forward()
@@ -465,24 +525,45 @@ class DLMSolver:
                 "is extreme; check E, eta, dt and the mesh sizes"
             )
 
-    def _system(self, steady: bool) -> tuple[PETSc.Mat, PETSc.Vec]:
-        """The nest matrix and right-hand side at the current configuration."""
-        with self.b_u.localForm() as loc:
-            loc.set(0.0)
-        if not steady:
-            dolfinx.fem.petsc.assemble_vector(self.b_u, self._L_u)
-            self.b_u.ghostUpdate(PETSc.InsertMode.ADD, PETSc.ScatterMode.REVERSE)
-            dolfinx.fem.petsc.set_bc(self.b_u, self.bcs_s)
-        zq, zr, zl = self._zeros
-        b = PETSc.Vec().createNest([self.b_v, zq, self.b_u, zr, zl], comm=self.comm)
-        return self._matrix(steady), b
+    def _extrapolate(self, ratio: float) -> None:
+        """Initial guess from the last solutions: the next change predicted from the last ones.
+
+        The pseudo-time (and steady) iterates converge geometrically. The
+        next change ``e_k`` is predicted as a combination of the last ``m``
+        changes whose coefficients best (least squares) reproduced the last
+        change from the ones before it; with one change known,
+        ``e_k = ratio e_(k-1)``. The residual is that of the current matrix,
+        so the answer is as accurate as before; only the iterations fall.
+        """
+        m = GUESS_CHANGES
+        xf = self._xf
+        hist = self._history
+        hist.insert(0, xf.getArray(readonly=True).copy())
+        del hist[m + 2 :]
+        if len(hist) < 2:
+            return
+        e = [hist[i] - hist[i + 1] for i in range(len(hist) - 1)]  # e[0] the last change
+        q = min(m, len(e) - 1)
+        if q == 0:
+            if ratio > 0:
+                xf.getArray()[:] += ratio * e[0]
+            return
+        Ebasis = np.array(e[1 : q + 1])  # fit e[0] ~ sum a_j e[j]
+        G = self.comm.allreduce(Ebasis @ Ebasis.T)
+        r = self.comm.allreduce(Ebasis @ e[0])
+        try:
+            coef = np.linalg.lstsq(G, r, rcond=1e-12)[0]
+        except np.linalg.LinAlgError:
+            return
+        pred = sum(c * e[j] for j, c in enumerate(coef))
+        xf.getArray()[:] += pred
 
     def direct_solve_seconds(self) -> tuple[float, float]:
         """Time one fresh MUMPS factorisation and one solve of the current system.
 
         The cost floor of the method, for benchmarks: a new KSP (``preonly``,
-        LU, MUMPS) on the matrix of the current configuration. The solver's
-        own state is left untouched.
+        LU, MUMPS with the solver's options) on the assembled matrix of the
+        current configuration. The solver's own state is left untouched.
 
         Returns:
             ``(factorisation_s, solve_s)``, the maximum over processes.
@@ -490,10 +571,8 @@ class DLMSolver:
         Note:
             Collective.
         """
-        A, b_nest = self._system(self.params.steady)
-        A.convert(PETSc.Mat.Type.AIJ)  # in place, as in solve()
-        x, b = A.createVecs()
-        self._flat.to_flat(b_nest.getNestSubVecs(), b)
+        A, b = self.system(self.params.steady)
+        x = A.createVecRight()
         ksp = PETSc.KSP().create(self.comm)
         prefix = "fsi_dlm_baseline_"
         ksp.setOptionsPrefix(prefix)
@@ -510,27 +589,29 @@ class DLMSolver:
             self.comm.allreduce(t1 - t0, op=MPI.MAX),
             self.comm.allreduce(t2 - t1, op=MPI.MAX),
         )
-        for obj in (ksp, x, b, b_nest, A):
+        for obj in (ksp, x, b, A):
             obj.destroy()
         return times
 
-    def _solve_with(self, A: PETSc.Mat, b: PETSc.Vec) -> int:
-        """Solve ``A x = b``, reusing the last factorisation where the strategy allows.
+    def _solve_with(self, b: PETSc.Vec) -> int:
+        """Solve the current system for ``b``, reusing the last factorisation where allowed.
 
-        ``lu``: factorise ``A`` every time. ``reuse``/``blr``: keep the
-        factorisation of an earlier matrix as the preconditioner of a Krylov
-        solve (FGMRES) and refactorise only when a Krylov solve fails (then
-        solved again at once) or needs more than ``REFACTOR_ITERATIONS``
-        iterations and more time than the factorisation took (its answer is
-        kept; the next system is factorised). The
-        matrix changes between steps only through the moved multiplier points,
-        so the old factorisation stays an excellent preconditioner.
+        ``lu``: factorise the assembled matrix every time. ``reuse``/``blr``:
+        keep the factorisation of an earlier matrix as the preconditioner of a
+        Krylov solve (FGMRES) whose products are those of the current matrix
+        (:class:`assembly.SumOperator`, never assembled), and refactorise only
+        when a Krylov solve fails (then solved again at once) or needs more
+        than ``REFACTOR_ITERATIONS`` iterations and more time than the
+        factorisation took (its answer is kept; the next system is
+        factorised). The matrix changes between steps only through the moved
+        multiplier points, so the old factorisation stays an excellent
+        preconditioner.
         """
         reuse = self.params.solver != "lu" and self._P is not None and not self._refactor_due
         if reuse:
-            self.ksp.setOperators(A, self._P)
+            self.ksp.setOperators(self._op.mat, self._P)
         else:
-            self._factorise(A)
+            self._factorise()
         t0 = time.perf_counter()
         with self.timings.phase("solve"):
             self.ksp.solve(b, self._xf)
@@ -541,7 +622,7 @@ class DLMSolver:
                 "Krylov solve failed (reason %d, %d iterations): refactorising", reason, its
             )
             self.krylov_iterations += its
-            self._factorise(A)
+            self._factorise()
             with self.timings.phase("solve"):
                 self.ksp.solve(b, self._xf)
             reason, its = self.ksp.getConvergedReason(), self.ksp.getIterationNumber()
@@ -557,11 +638,15 @@ class DLMSolver:
         )
         return reason
 
-    def _factorise(self, A: PETSc.Mat) -> None:
-        if self._P is not None and self._P is not A:
+    def _factorise(self) -> None:
+        """Assemble the current matrix and factorise it (the KSP's preconditioner)."""
+        with self.timings.phase("assembly"):
+            P = self._op.assembled()
+        if self._P is not None:
             self._P.destroy()
-        self.ksp.setOperators(A, A)
-        self._P = A
+        lu = self.params.solver == "lu"
+        self.ksp.setOperators(P if lu else self._op.mat, P)
+        self._P = P
         self._refactor_due = False
         t0 = time.perf_counter()
         with self.timings.phase("factorisation"), scoped_options(self.prefix, self._options):
@@ -628,9 +713,12 @@ class DLMSolver:
         while step < p.max_steps:
             t0 = time.perf_counter()
             self.update_coupling()
-            if self.params.solver != "lu" and not steady:
+            if self.params.solver != "lu":
                 self.ksp.setTolerances(rtol=krylov_rtol(tcs[-1] if tcs else 1.0))
-            self.solve(steady)
+            ratio = 0.0  # of the last two changes, for the initial guess
+            if len(tcs) >= 2 and tcs[-2] > 0:
+                ratio = float(np.clip(tcs[-1] / tcs[-2], 0.0, 1.0))
+            self.solve(steady, guess_ratio=ratio)
             if steady:
                 diff = self.du.x.petsc_vec.copy()
                 diff.axpy(-1.0, self.u.x.petsc_vec)
