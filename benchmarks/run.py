@@ -201,6 +201,36 @@ def worker(
     return 0
 
 
+def floor_worker(name: str, result_path: Path, petsc_options: str) -> int:
+    """The cold floor of case ``name``: the first factorisation + solve of a fresh process.
+
+    The solver's own factorisation is the first one of its process, which
+    pays for MUMPS' start-up and for memory the process has not touched yet;
+    the floor measured after the run (:meth:`DLMSolver.direct_solve_seconds`)
+    reuses that memory. Here a new process builds the same solver and its
+    system at the undeformed points (the same sizes and, but for the points'
+    cells, the same sparsity) and times one factorisation + solve of it, the
+    first in the process.
+    """
+    importlib.import_module("fsi_dlm")
+    from mpi4py import MPI
+
+    import fsi_dlm.run as fr
+    from fsi_dlm.config import Parameters
+    from fsi_dlm.solver import DLMSolver
+
+    comm = MPI.COMM_WORLD
+    case = {k: v for k, v in CASES[name].items() if k != "np"}
+    params = Parameters.from_dict(case, source=f"benchmark case {name}")
+    opts = fr.parse_petsc_options(petsc_options) if petsc_options else None
+    solver = DLMSolver(params, comm, petsc_options=opts)
+    solver.update_coupling()
+    fact, solve = solver.direct_solve_seconds()
+    if comm.rank == 0:
+        result_path.write_text(json.dumps({"factorisation_s": fact, "solve_s": solve}))
+    return 0
+
+
 def _default_mumps_baseline(solver, PETSc, MPI) -> dict[str, float]:
     """Fresh MUMPS LU + solve of the final system with PETSc's and MUMPS' default options.
 
@@ -291,6 +321,19 @@ def run_one(
         return {"case": name, "failed": True, "exit_code": proc.returncode, "stderr_tail": tail}
     rec = json.loads(result.read_text())
     compiled = _count_modules(cache) - before
+    # the cold floor, in a fresh process of its own (same form cache, now warm)
+    floor = cdir / "floor.json"
+    fcmd = [sys.executable, str(Path(__file__).resolve()), "--floor-worker", name]
+    fcmd += ["--result", str(floor)]
+    if petsc_options:
+        fcmd += ["--petsc-options", petsc_options]
+    if case["np"] > 1:
+        fcmd = [_mpirun(), "-n", str(case["np"]), *fcmd]
+    fproc = subprocess.run(fcmd, cwd=cdir, env=env, capture_output=True, text=True)
+    if fproc.returncode == 0 and floor.exists():
+        rec["baseline"]["cold"] = json.loads(floor.read_text())
+    else:
+        print(f"[bench] {name}: cold floor FAILED (exit {fproc.returncode})", flush=True)
     rec["form_cache"] = {
         "mode": form_cache,
         "dir": "fresh per case" if form_cache == "cold" else str(cache),
@@ -316,6 +359,10 @@ def _derive(rec: dict[str, Any]) -> None:
     floor = b["factorisation_s"] + b["solve_s"]
     rec["baseline_s"] = floor
     rec["ratio"] = rec["solver_total_s"] / floor
+    cold = rec["baseline"].get("cold")
+    if cold:
+        rec["baseline_cold_s"] = cold["factorisation_s"] + cold["solve_s"]
+        rec["ratio_cold"] = rec["solver_total_s"] / rec["baseline_cold_s"]
     default = rec["baseline"].get("mumps_defaults")
     if default:
         rec["baseline_default_s"] = default["factorisation_s"] + default["solve_s"]
@@ -394,6 +441,20 @@ def profile_difference(a: dict[str, Any], b: dict[str, Any]) -> float:
     return num / den if den else num
 
 
+def _cold_target(add, r: dict[str, Any], what: str, limit: float) -> None:
+    """The same ratio target against the cold floor (a fresh process's first factorisation)."""
+    if "ratio_cold" not in r:
+        return
+    cold = r["baseline"]["cold"]
+    add(
+        f"{what} total <= {limit:g} x one factorisation + solve, the floor measured cold "
+        "(the first factorisation of a fresh process, as the solver's own is)",
+        r["ratio_cold"] <= limit,
+        f"{r['ratio_cold']:.2f} x ({r['solver_total_s']:.2f} s / "
+        f"{cold['factorisation_s']:.2f} + {cold['solve_s']:.2f} s)",
+    )
+
+
 def targets(records: dict[str, dict[str, Any]], fit: dict[str, Any]) -> list[dict[str, Any]]:
     """Issue 8's targets, each with the measured numbers and met / not met."""
     ok = {n: r for n, r in records.items() if not r.get("failed")}
@@ -410,6 +471,7 @@ def targets(records: dict[str, dict[str, Any]], fit: dict[str, Any]) -> list[dic
             f"{r['ratio']:.2f} x ({r['solver_total_s']:.2f} s / {r['baseline_s']:.2f} s); "
             f"{r.get('ratio_default', float('nan')):.2f} x the floor with MUMPS' default options",
         )
+        _cold_target(add, r, "steady F(50x50)/S(5x25)", TARGET_STEADY)
     if "p50" in ok:
         r = ok["p50"]
         lu = ok.get("p50-lu")
@@ -429,6 +491,7 @@ def targets(records: dict[str, dict[str, Any]], fit: dict[str, Any]) -> list[dic
             f"{r.get('ratio_default', float('nan')):.2f} x the floor with MUMPS' default "
             f"options{extra}",
         )
+        _cold_target(add, r, "pseudo-time F(50x50)/S(5x25) dt = 1e-3", TARGET_PSEUDO)
         if lu:
             d = profile_difference(lu, r)
             add(
@@ -611,9 +674,9 @@ def write_markdown(data: dict[str, Any], path: Path) -> None:
         "## Wall time per phase (seconds, maximum over ranks)",
         "",
         "| case | forms | mesh | coupling | colloc. check | assembly | factorisation | solve | "
-        "checkpoint | output | **solver total** | floor: LU + solve | **ratio** | ratio (MUMPS "
-        "defaults floor) | peak MB | wall s |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "checkpoint | output | **solver total** | floor: LU + solve | **ratio** | cold floor | "
+        "ratio (cold floor) | ratio (MUMPS defaults floor) | peak MB | wall s |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in recs:
         t = r["timings"]
@@ -624,6 +687,7 @@ def write_markdown(data: dict[str, Any], path: Path) -> None:
             f"{_fmt(t['factorisation'])} | {_fmt(t['solve'])} | {_fmt(t['checkpoint'])} | "
             f"{_fmt(t['output'])} | **{_fmt(r['solver_total_s'])}** | "
             f"{_fmt(b['factorisation_s'])} + {_fmt(b['solve_s'])} | **{_fmt(r['ratio'])}** | "
+            f"{_fmt(r.get('baseline_cold_s'))} | {_fmt(r.get('ratio_cold'))} | "
             f"{_fmt(r.get('ratio_default'))} | {r['peak_rss_mb']:.0f} | {r['wall_s']:.1f} |"
         )
     lines += [
@@ -793,6 +857,7 @@ def main(argv: list[str] | None = None) -> int:
         help="recompute the fits and targets of a results.json and rewrite it and its .md",
     )
     parser.add_argument("--worker", metavar="NAME", help=argparse.SUPPRESS)
+    parser.add_argument("--floor-worker", metavar="NAME", help=argparse.SUPPRESS)
     parser.add_argument("--result", type=Path, help=argparse.SUPPRESS)
     parser.add_argument("--outdir", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -804,6 +869,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.rewrite:
         return rewrite(args.rewrite)
+    if args.floor_worker:
+        return floor_worker(args.floor_worker, args.result, args.petsc_options)
     if args.worker:
         return worker(
             args.worker, args.result, args.outdir, args.petsc_options, args.baseline_repeats

@@ -229,13 +229,8 @@ class SumOperator:
 
     def __init__(self, A: PETSc.Mat, C: PETSc.Mat):
         self.A, self.C = A, C
-        self.mat = PETSc.Mat().createPython(A.getSizes(), self, comm=A.getComm())
+        self.mat = PETSc.Mat().createPython(A.getSizes(), _SumContext(self), comm=A.getComm())
         self.mat.setUp()
-
-    def mult(self, mat: PETSc.Mat, x: PETSc.Vec, y: PETSc.Vec) -> None:
-        """``y = A x + C x`` (PETSc's callback)."""
-        self.A.mult(x, y)
-        self.C.multAdd(x, y, y)
 
     def assembled(self) -> PETSc.Mat:
         """A new AIJ matrix ``A + C``.
@@ -250,3 +245,14 @@ class SumOperator:
     def destroy(self) -> None:
         """Free the Python matrix (not ``A`` or ``C``)."""
         self.mat.destroy()
+
+
+class _SumContext:
+    """The petsc4py context of :class:`SumOperator`'s matrix: ``y = A x + C x``."""
+
+    def __init__(self, op: SumOperator):
+        self.op = op
+
+    def mult(self, mat: PETSc.Mat, x: PETSc.Vec, y: PETSc.Vec) -> None:
+        self.op.A.mult(x, y)
+        self.op.C.multAdd(x, y, y)

@@ -41,6 +41,7 @@ from fsi_dlm.coupling import (
     COO,
     CollocationError,
     MultiplierPoints,
+    PointLocator,
     SolidQuadrature,
     collocation_coo,
     fluid_stress_coo,
@@ -255,6 +256,11 @@ class DLMSolver:
             self.fluid_tree = owned_cell_tree(fm)
             self.multipliers = MultiplierPoints(self.W, params.bar_box, params.distributed)
             self.quadrature = SolidQuadrature(self.W, self.bcs_s) if params.fluid_stress else None
+            # the points move a little each step: keep their cells while they stay inside
+            self._locators = (
+                PointLocator(fm, self.fluid_tree),
+                PointLocator(fm, self.fluid_tree),
+            )
             mask = self.multipliers.mask.astype(float)
             nW = assembly.layout(self.W)
             own = np.repeat(mask[: self.W.dofmap.index_map.size_local], 2)
@@ -330,7 +336,9 @@ class DLMSolver:
         moved = self.u if self.params.geometry_update else self._u_zero
         with self.timings.phase("coupling"):
             x = self.multipliers.positions(moved)
-            coo, _ = collocation_coo(self.V, self.bcs_f, x, self.multipliers.nodes, self.fluid_tree)
+            coo, _ = collocation_coo(
+                self.V, self.bcs_f, x, self.multipliers.nodes, locator=self._locators[0]
+            )
             self._coo = {"N_f": coo}
             # blocks of eq. (29): 0 v, 1 p, 2 u, 3 p_s, 4 lambda
             parts = [(0, 4, coo), (4, 0, (coo[1], coo[0], coo[2]))]
@@ -343,7 +351,7 @@ class DLMSolver:
                     self.quadrature,
                     xq,
                     self.params.eta,
-                    self.fluid_tree,
+                    locator=self._locators[1],
                 )
                 parts += [(2, 0, I), (2, 1, P)]
             self._set_coupling(assembly.flat_coo(self._flat, parts))

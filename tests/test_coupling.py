@@ -31,6 +31,7 @@ from dolfinx import default_scalar_type, fem, geometry, mesh
 from fsi_dlm import assembly
 from fsi_dlm.coupling import (
     MultiplierPoints,
+    PointLocator,
     SolidQuadrature,
     collocation_coo,
     fluid_stress_coo,
@@ -205,6 +206,73 @@ def test_each_point_claimed_once():
     assert np.array_equal(cells, locate_points(msh, points))
     assert _nonzero_columns(Nf) == 2 * n
     Nf.destroy()
+
+
+def test_point_locator_follows_moving_points():
+    """PointLocator: after the points move (some across cell and partition boundaries),
+    each is still claimed once, by a cell that holds it, and ``N_f^T f`` is exact."""
+    msh = _fluid_mesh()
+    V = fem.functionspace(msh, ("Lagrange", 2, (2,)))
+    f = _random_function(V, 11)
+    tree = geometry.bb_tree(msh, msh.topology.dim, padding=1e-12)
+    locator = PointLocator(msh, tree)
+    points = _points(msh, interior_only=True)
+    n = points.shape[0]
+    rng = np.random.default_rng(5)
+    shifts = [np.zeros((n, 2)), 1e-9 * rng.uniform(-1, 1, (n, 2))]
+    shifts.append(shifts[-1] + 0.4 * HX * rng.uniform(-1, 1, (n, 2)))  # many leave their cell
+    for shift in shifts:
+        x = np.clip(points + shift, 0.0, [LENGTH, HEIGHT])  # stay in the mesh
+        coo, cells = collocation_coo(V, [], x, np.arange(n, dtype=np.int64), locator=locator)
+        claims = COMM.allreduce((cells >= 0).astype(np.int64), op=MPI.SUM)
+        assert np.all(claims == 1)
+        Nf = assembly.coo_matrix(COMM, coo, assembly.layout(V), _column_layout(n))
+        assert np.max(np.abs(_apply_NfT(Nf, f) - _eval_global(f, x))) < TOL
+        Nf.destroy()
+
+
+def test_flat_numbering_matches_nest_conversion():
+    """FlatLayout.flat_index and SumOperator reproduce MatConvert(nest -> AIJ) of the blocks."""
+    msh = _fluid_mesh()
+    V = fem.functionspace(msh, ("Lagrange", 2, (2,)))
+    Q = fem.functionspace(msh, ("DG", 0))
+    lV, lQ = assembly.layout(V), assembly.layout(Q)
+    rng = np.random.default_rng(3 + COMM.rank)
+    # random blocks from triplets with global indices (any process's rows and columns)
+    blocks, parts = {}, []
+    for (i, j), (lr, lc) in {(0, 0): (lV, lV), (0, 1): (lV, lQ), (1, 0): (lQ, lV)}.items():
+        coo = (
+            rng.integers(0, lr[1], 50).astype(np.int64),
+            rng.integers(0, lc[1], 50).astype(np.int64),
+            rng.uniform(-1, 1, 50),
+        )
+        blocks[i, j] = assembly.coo_matrix(COMM, coo, lr, lc)
+        parts.append((i, j, coo))
+    Z = assembly.diagonal_matrix(COMM, np.zeros(lQ[0]), lQ)
+    nest = assembly.nest_matrix([[blocks[0, 0], blocks[0, 1]], [blocks[1, 0], Z]], COMM)
+    A = nest.convert(PETSc.Mat.Type.AIJ)
+    funcs = [fem.Function(S) for S in (V, Q)]  # kept alive: their vectors share the memory
+    flat = assembly.FlatLayout([f.x.petsc_vec for f in funcs], COMM)
+    assert flat.size == A.getSizes()[0]
+    # the coupling part as one flat matrix, added to a fixed part (the diagonal Z)
+    C = assembly.coo_matrix(COMM, assembly.flat_coo(flat, parts), flat.size, flat.size)
+    F = assembly.coo_matrix(
+        COMM, (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)), flat.size, flat.size
+    )
+    op = assembly.SumOperator(F, C)
+    x, y = A.createVecs()
+    x.setRandom()
+    A.mult(x, y)
+    z = y.duplicate()
+    op.mat.mult(x, z)
+    S = op.assembled()
+    w = y.duplicate()
+    S.mult(x, w)
+    for v in (z, w):
+        v.axpy(-1.0, y)
+        assert v.norm() < 1e-13 * y.norm()
+    for obj in (op, S, C, F, A, x, y, z, w, Z, *blocks.values()):
+        obj.destroy()
 
 
 def test_collocation_partition_of_unity():
