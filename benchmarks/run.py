@@ -70,6 +70,8 @@ for _case in CASES.values():
     _case.setdefault("solver", "reuse")
     _case.setdefault("np", 1)
 
+#: Short cases, run ``--repeats`` times (their ratios move by 10-20 % from run to run).
+REPEATED_CASES = ["s50", "p50", "p50-lu"]
 DEFAULT_CASES = ["s50", "p50", "p50-lu", "s100", "p100", "s200", "p200", "s200-np2", "s400"]
 QUICK_CASES = ["s50", "p50", "p50-lu"]
 #: Size series for the exponent fits.
@@ -752,10 +754,49 @@ def write_markdown(data: dict[str, Any], path: Path) -> None:
             f"{fc['state']} | {fc['modules_compiled']} | {r['startup_s']:.1f} | "
             f"{r['peak_rss_with_baseline_mb']:.0f} |"
         )
+    rep = [r for r in recs if r.get("repeats")]
+    if rep:
+        lines += [
+            "",
+            "## Repeated cases",
+            "",
+            "Each run in a fresh process; the tables above show the run with the median ratio.",
+            "",
+            "| case | solver total s | floor s | ratio | ratio (cold floor) | "
+            "ratio (MUMPS defaults) |",
+            "|---|---|---|---|---|---|",
+        ]
+        for r in rep:
+            runs = r["repeats"]
+
+            def col(k: str, nd: int = 2, runs=runs) -> str:
+                return ", ".join(_fmt(x.get(k), nd) for x in runs)
+
+            lines.append(
+                f"| {r['case']} | {col('solver_total_s')} | {col('baseline_s', 3)} | "
+                f"{col('ratio')} | {col('ratio_cold')} | {col('ratio_default')} |"
+            )
     for r in failed:
         lines += ["", f"Case {r['case']} FAILED (exit {r['exit_code']}):", "", "```"]
         lines += [r["stderr_tail"], "```"]
     path.write_text("\n".join(lines) + "\n")
+
+
+def _median_run(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """The run with the median ratio (its own columns, consistent), with every run's numbers."""
+    ok = [r for r in runs if not r.get("failed")]
+    if not ok:
+        return runs[0]
+    chosen = sorted(ok, key=lambda r: r["ratio"])[len(ok) // 2]
+    if len(runs) > 1:
+        chosen["repeats"] = [
+            {
+                k: r.get(k)
+                for k in ("solver_total_s", "baseline_s", "ratio", "ratio_cold", "ratio_default")
+            }
+            for r in ok
+        ]
+    return chosen
 
 
 def driver(args: argparse.Namespace) -> int:
@@ -773,9 +814,12 @@ def driver(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     records: dict[str, dict[str, Any]] = {}
     for name in names:
-        records[name] = run_one(
-            name, scratch, args.form_cache, args.petsc_options, args.baseline_repeats
-        )
+        runs = []
+        for i in range(args.repeats if name in REPEATED_CASES else 1):
+            runs.append(
+                run_one(name, scratch, args.form_cache, args.petsc_options, args.baseline_repeats)
+            )
+        records[name] = _median_run(runs)
     wall = time.perf_counter() - t0
     fit = fits(records)
     ok = [r for r in records.values() if not r.get("failed")]
@@ -850,6 +894,13 @@ def main(argv: list[str] | None = None) -> int:
         help="time the fresh factorisation + solve N times and use the mean (default 2)",
     )
     parser.add_argument("--keep", action="store_true", help="keep the per-case folders")
+    parser.add_argument(
+        "--repeats",
+        type=int,
+        default=3,
+        help="runs of each of the F(50x50) cases (the table shows the run with the median "
+        "ratio; its run-to-run spread is in the last table); default 3",
+    )
     parser.add_argument(
         "--rewrite",
         type=Path,

@@ -35,7 +35,10 @@ def stokes_blocks(
     """
     v, w = ufl.TrialFunction(V), ufl.TestFunction(V)
     p, q = ufl.TrialFunction(Q), ufl.TestFunction(Q)
-    a_vv = 2 * eta * ufl.inner(_D(v), _D(w)) * ufl.dx
+    # 3 x 3 Gauss points: exact on affine cells (the strain of Q2 is of degree <= 2 in
+    # each variable), where UFL's estimate (6, with the geometry) takes 4 x 4; the
+    # velocity block then assembles about 1.6 x faster (F(50x50): 36 -> 22 ms, measured)
+    a_vv = 2 * eta * ufl.inner(_D(v), _D(w)) * ufl.dx(metadata={"quadrature_degree": 4})
     a_vp = -p * ufl.div(w) * ufl.dx
     a_pv = -q * ufl.div(v) * ufl.dx
     return a_vv, a_vp, a_pv

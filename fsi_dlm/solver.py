@@ -276,6 +276,7 @@ class DLMSolver:
         self._C_index: tuple[np.ndarray, np.ndarray] | None = None
         self._fixed: PETSc.Mat | None = None  # AIJ of every other block, built once
         self._fixed_steady: bool | None = None
+        self._fixed_pattern: tuple[np.ndarray, np.ndarray] | None = None  # coupling it holds
         self._op: assembly.SumOperator | None = None  # fixed + coupling, for Krylov products
 
         self.ksp = PETSc.KSP().create(comm)
@@ -285,6 +286,10 @@ class DLMSolver:
             self.ksp.setFromOptions()
         # start each Krylov solve from the previous step's solution (it changes little)
         self.ksp.setInitialGuessNonzero(params.solver != "lu")
+        # a direct solve with the same factorisation, right after it is computed
+        self._direct = PETSc.KSP().create(comm)
+        self._direct.setType("preonly")
+        self._direct.setPC(self.ksp.getPC())
         self._P: PETSc.Mat | None = None  # the matrix whose factorisation the KSP holds
         self._refactor_due = False  # the last Krylov solve needed too many iterations
         self._factor_seconds = 0.0  # what the current factorisation cost
@@ -354,6 +359,7 @@ class DLMSolver:
                     locator=self._locators[1],
                 )
                 parts += [(2, 0, I), (2, 1, P)]
+                self._coo.update(I=I, P=P)
             self._set_coupling(assembly.flat_coo(self._flat, parts))
         if not self.checked_collocation:
             self.check_collocation()
@@ -451,21 +457,54 @@ class DLMSolver:
         if self._fixed is None or self._fixed_steady != steady:
             if self._fixed is not None:
                 self._fixed.destroy()
+            # the whole system at the current points, then the coupling taken out again:
+            # the fixed matrix keeps the coupling's sparsity (with zeros), so that
+            # fixed + coupling is a cheap in-place sum while the points keep their cells
+            lV, lQ, lW = (assembly.layout(S) for S in (self.V, self.Q, self.W))
+            Nf = self._coo["N_f"]
+            coupling = {
+                (0, 4): assembly.coo_matrix(self.comm, Nf, lV, lW),
+                (4, 0): assembly.coo_matrix(self.comm, (Nf[1], Nf[0], Nf[2]), lW, lV),
+            }
+            if "I" in self._coo:
+                coupling[2, 0] = assembly.coo_matrix(self.comm, self._coo["I"], lW, lV)
+                coupling[2, 1] = assembly.coo_matrix(self.comm, self._coo["P"], lW, lQ)
             blocks = [
-                [self.K_f, self.G_f, None, None, None],
+                [self.K_f, self.G_f, None, None, coupling[0, 4]],
                 [self.G_fT, None, None, None, None],
-                [None, None, self.K_s, self.G_s, self.N_s],
+                [coupling.get((2, 0)), coupling.get((2, 1)), self.K_s, self.G_s, self.N_s],
                 [None, None, self.G_sT, None, None],
-                [None, None, None if steady else self.N_sT_dt, None, self.Z],
+                [coupling[4, 0], None, None if steady else self.N_sT_dt, None, self.Z],
             ]
             A = assembly.nest_matrix(blocks, self.comm)
-            self._fixed = A.convert(PETSc.Mat.Type.AIJ)  # in place: A becomes AIJ
+            A.convert(PETSc.Mat.Type.AIJ)  # in place: A becomes AIJ
+            for M in coupling.values():
+                M.destroy()
+            A.axpy(-1.0, self._C, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
+            self._fixed = A
+            self._fixed_pattern = self._C_index
             self._fixed_steady = steady
             if self._op is not None:
                 self._op.destroy()
             self._op = assembly.SumOperator(self._fixed, self._C)
         self._op.C = self._C
         return self._fixed
+
+    def _assembled(self, steady: bool) -> PETSc.Mat:
+        """A new AIJ matrix: the whole system at the current points.
+
+        An in-place sum into a copy of the fixed matrix while the coupling
+        has the sparsity the fixed matrix was built with (about 4 ms at
+        F(50x50), against 20 ms for a sum with a new sparsity).
+        """
+        self._fixed_matrix(steady)
+        old, new = self._fixed_pattern, self._C_index
+        same = old is new or (np.array_equal(old[0], new[0]) and np.array_equal(old[1], new[1]))
+        if not self.comm.allreduce(same, op=MPI.LAND):
+            return self._op.assembled()
+        A = self._fixed.copy()
+        A.axpy(1.0, self._C, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
+        return A
 
     def _rhs(self, steady: bool, b: PETSc.Vec) -> None:
         """The right-hand side at the current state, into the flat vector ``b``."""
@@ -487,8 +526,7 @@ class DLMSolver:
         Note:
             Collective.
         """
-        self._fixed_matrix(steady)
-        A = self._op.assembled()
+        A = self._assembled(steady)
         b = A.createVecLeft()
         self._rhs(steady, b)
         return A, b
@@ -620,10 +658,12 @@ class DLMSolver:
             self.ksp.setOperators(self._op.mat, self._P)
         else:
             self._factorise()
+        # a fresh factorisation is exact: solve directly, without Krylov products
+        ksp = self.ksp if reuse else self._direct
         t0 = time.perf_counter()
         with self.timings.phase("solve"):
-            self.ksp.solve(b, self._xf)
-        reason, its = self.ksp.getConvergedReason(), self.ksp.getIterationNumber()
+            ksp.solve(b, self._xf)
+        reason, its = ksp.getConvergedReason(), ksp.getIterationNumber()
         krylov_seconds = self.comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
         if reuse and reason < 0:
             logger.debug(
@@ -632,8 +672,8 @@ class DLMSolver:
             self.krylov_iterations += its
             self._factorise()
             with self.timings.phase("solve"):
-                self.ksp.solve(b, self._xf)
-            reason, its = self.ksp.getConvergedReason(), self.ksp.getIterationNumber()
+                self._direct.solve(b, self._xf)
+            reason, its = self._direct.getConvergedReason(), self._direct.getIterationNumber()
         elif reuse and its > REFACTOR_ITERATIONS and krylov_seconds > self._factor_seconds:
             # converged, but the preconditioner has aged so much that one Krylov
             # solve costs more than a factorisation: keep this solution and
@@ -649,7 +689,7 @@ class DLMSolver:
     def _factorise(self) -> None:
         """Assemble the current matrix and factorise it (the KSP's preconditioner)."""
         with self.timings.phase("assembly"):
-            P = self._op.assembled()
+            P = self._assembled(self._fixed_steady)
         if self._P is not None:
             self._P.destroy()
         lu = self.params.solver == "lu"
