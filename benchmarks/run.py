@@ -70,8 +70,9 @@ for _case in CASES.values():
     _case.setdefault("solver", "reuse")
     _case.setdefault("np", 1)
 
-#: Short cases, run ``--repeats`` times (their ratios move by 10-20 % from run to run).
-REPEATED_CASES = ["s50", "p50", "p50-lu"]
+#: Cases run ``--repeats`` times: the short ones (their ratios move by 10-20 % from run
+#: to run) and the pair of the parallel speed-up (single runs gave 0.94 x to 1.4 x).
+REPEATED_CASES = ["s50", "p50", "p50-lu", "s200", "s200-np2"]
 DEFAULT_CASES = ["s50", "p50", "p50-lu", "s100", "p100", "s200", "p200", "s200-np2", "s400"]
 QUICK_CASES = ["s50", "p50", "p50-lu"]
 #: Size series for the exponent fits.
@@ -565,9 +566,23 @@ def targets(records: dict[str, dict[str, Any]], fit: dict[str, Any]) -> list[dic
             f"{a['timings']['factorisation'] / b['timings']['factorisation']:.2f} x, solve "
             f"{a['timings']['solve'] / b['timings']['solve']:.2f} x, baseline "
             f"{a['baseline_s'] / b['baseline_s']:.2f} x; wall {a['wall_s']:.1f} s -> "
-            f"{b['wall_s']:.1f} s",
+            f"{b['wall_s']:.1f} s" + _repeat_speedups(a, b),
         )
     return out
+
+
+def _repeat_speedups(a: dict[str, Any], b: dict[str, Any]) -> str:
+    """The speed-up of the medians of repeated runs, and its range, if both were repeated."""
+    ta = sorted(r["solver_total_s"] for r in a.get("repeats", []))
+    tb = sorted(r["solver_total_s"] for r in b.get("repeats", []))
+    if not ta or not tb:
+        return ""
+    med = ta[len(ta) // 2] / tb[len(tb) // 2]
+    return (
+        f"; over {len(ta)} and {len(tb)} runs: medians {ta[len(ta) // 2]:.2f} s -> "
+        f"{tb[len(tb) // 2]:.2f} s, {med:.2f} x (range {ta[0] / tb[-1]:.2f}-"
+        f"{ta[-1] / tb[0]:.2f} x)"
+    )
 
 
 def _mem_total_mb() -> float:
@@ -898,8 +913,8 @@ def main(argv: list[str] | None = None) -> int:
         "--repeats",
         type=int,
         default=3,
-        help="runs of each of the F(50x50) cases (the table shows the run with the median "
-        "ratio; its run-to-run spread is in the last table); default 3",
+        help="runs of each of the F(50x50) cases and of s200, s200-np2 (the table shows the "
+        "run with the median ratio; every run is in the last table); default 3",
     )
     parser.add_argument(
         "--rewrite",

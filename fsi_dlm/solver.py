@@ -291,6 +291,7 @@ class DLMSolver:
         self._direct.setType("preonly")
         self._direct.setPC(self.ksp.getPC())
         self._P: PETSc.Mat | None = None  # the matrix whose factorisation the KSP holds
+        self._P_fixed_sparsity = False  # _P has the fixed matrix's sparsity
         self._refactor_due = False  # the last Krylov solve needed too many iterations
         self._factor_seconds = 0.0  # what the current factorisation cost
         self.factorisations = 0
@@ -493,18 +494,25 @@ class DLMSolver:
     def _assembled(self, steady: bool) -> PETSc.Mat:
         """A new AIJ matrix: the whole system at the current points.
 
-        An in-place sum into a copy of the fixed matrix while the coupling
-        has the sparsity the fixed matrix was built with (about 4 ms at
-        F(50x50), against 20 ms for a sum with a new sparsity).
+        A copy of the fixed matrix plus the coupling, added in place (the
+        fixed matrix holds the coupling's sparsity; about 4 ms at F(50x50),
+        against 20 ms for a sum with a new sparsity). When points have moved
+        into other cells since the fixed matrix was built, it is rebuilt with
+        the new sparsity first.
         """
-        self._fixed_matrix(steady)
-        old, new = self._fixed_pattern, self._C_index
-        same = old is new or (np.array_equal(old[0], new[0]) and np.array_equal(old[1], new[1]))
-        if not self.comm.allreduce(same, op=MPI.LAND):
-            return self._op.assembled()
+        if not self._fixed_sparsity(steady):
+            self._fixed_steady = None  # rebuild it with the current coupling sparsity
+            self._fixed_matrix(steady)
         A = self._fixed.copy()
         A.axpy(1.0, self._C, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
         return A
+
+    def _fixed_sparsity(self, steady: bool) -> bool:
+        """Whether the coupling has the sparsity the fixed matrix holds (on every process)."""
+        self._fixed_matrix(steady)
+        old, new = self._fixed_pattern, self._C_index
+        same = old is new or (np.array_equal(old[0], new[0]) and np.array_equal(old[1], new[1]))
+        return bool(self.comm.allreduce(same, op=MPI.LAND))
 
     def _rhs(self, steady: bool, b: PETSc.Vec) -> None:
         """The right-hand side at the current state, into the flat vector ``b``."""
@@ -687,10 +695,23 @@ class DLMSolver:
         return reason
 
     def _factorise(self) -> None:
-        """Assemble the current matrix and factorise it (the KSP's preconditioner)."""
+        """Assemble the current matrix and factorise it (the KSP's preconditioner).
+
+        While the points keep the cells of the last factorisation, the
+        factorised matrix is refilled in place (same sparsity): MUMPS then
+        repeats only the numerical factorisation, not its analysis (ordering
+        and symbolic factorisation).
+        """
         with self.timings.phase("assembly"):
-            P = self._assembled(self._fixed_steady)
-        if self._P is not None:
+            steady = self._fixed_steady
+            if self._P is not None and self._P_fixed_sparsity and self._fixed_sparsity(steady):
+                P = self._P
+                self._fixed.copy(P, structure=PETSc.Mat.Structure.SAME_NONZERO_PATTERN)
+                P.axpy(1.0, self._C, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
+            else:
+                P = self._assembled(steady)
+                self._P_fixed_sparsity = True
+        if self._P is not None and self._P is not P:
             self._P.destroy()
         lu = self.params.solver == "lu"
         self.ksp.setOperators(P if lu else self._op.mat, P)

@@ -157,3 +157,27 @@ def test_base_case_reference(name):
     err = prof["du"][-1] / REF_TOP - 1
     assert -0.05 < err < 0.0
     assert prof["du"][-1] == pytest.approx(regression[name], rel=1e-3)
+
+
+@pytest.mark.parametrize("name", ["D_V", "B_SV"])
+def test_reuse_matches_lu(name):
+    """One factorisation reused over the pseudo-steps gives the refactorise-every-step answer.
+
+    The criterion of issue 8 (1e-8 relative); ``lu`` refilling its matrix in
+    place while the points keep their cells repeats only the numerical
+    factorisation (MUMPS' analysis runs once per sparsity, counted by PETSc's log).
+    """
+    from petsc4py import PETSc
+
+    PETSc.Log.begin()
+    sym, num = PETSc.Log.Event("MatLUFactorSym"), PETSc.Log.Event("MatLUFactorNum")
+    before = sym.getPerfInfo()["count"], num.getPerfInfo()["count"]
+    s_lu, r_lu, p_lu = solve(set=name, solver="lu")
+    counts = sym.getPerfInfo()["count"] - before[0], num.getPerfInfo()["count"] - before[1]
+    s_re, r_re, p_re = solve(set=name, solver="reuse")
+    assert r_re.steps == r_lu.steps
+    assert s_lu.factorisations == r_lu.steps and s_re.factorisations == 1
+    assert s_re.krylov_iterations < 2 * r_re.steps  # the extrapolated guess: about 1 a step
+    for k in ("ux", "uy"):
+        assert rel(p_re[k], p_lu[k]) < 1e-8, k
+    assert counts[1] == r_lu.steps and counts[0] < counts[1] / 2, counts
