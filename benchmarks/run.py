@@ -64,6 +64,8 @@ CASES: dict[str, dict[str, Any]] = {
     "s200-np2": dict(fluid="200x200", solid="20x100", steady=True, np=2),
     # not in the default set: the block low-rank variant of the biggest case
     "s400-blr": dict(fluid="400x400", solid="40x200", steady=True, solver="blr"),
+    # not in the default set: a set with the fluid-stress blocks I, P (more coupling work)
+    "p50-bsv": dict(fluid="50x50", solid="5x25", steady=False, dt=1e-3, set="B_SV"),
 }
 for _case in CASES.values():
     _case.setdefault("set", "D_V")

@@ -222,6 +222,8 @@ class PointLocator:
     def __init__(self, msh: dmesh.Mesh, tree: geometry.BoundingBoxTree, tol: float = 1e-12):
         self.msh, self.tree, self.tol = msh, tree, tol
         self._cells: npt.NDArray[np.int32] | None = None
+        #: whether the last :meth:`locate` changed any point's cell (the same on every process)
+        self.changed = True
 
     def locate(self, points: npt.NDArray[np.float64]) -> npt.NDArray[np.int32]:
         """Claimed local cell of each (replicated) point, -1 where another process claims it.
@@ -230,6 +232,7 @@ class PointLocator:
             Collective.
         """
         cells = self._cells
+        self.changed = True
         if cells is None or cells.shape[0] != points.shape[0]:
             cells = locate_points(self.msh, points, self.tree)
         else:
@@ -242,7 +245,13 @@ class PointLocator:
             self.msh.comm.Allreduce(MPI.IN_PLACE, lost, op=MPI.MAX)
             moved = np.flatnonzero(lost)
             if moved.size:
-                cells[moved] = locate_points(self.msh, points[moved], self.tree)
+                relocated = locate_points(self.msh, points[moved], self.tree)
+                self.changed = bool(
+                    self.msh.comm.allreduce(not np.array_equal(relocated, cells[moved]), op=MPI.LOR)
+                )
+                cells[moved] = relocated
+            else:
+                self.changed = False
         self._cells = cells
         return cells
 
@@ -375,7 +384,8 @@ def collocation_coo(
     points: npt.NDArray[np.float64],
     multiplier_nodes: npt.NDArray[np.int64],
     tree: geometry.BoundingBoxTree | None = None,
-    locator: "PointLocator | None" = None,
+    cells: npt.NDArray[np.int32] | None = None,
+    indices: bool = True,
 ) -> tuple[COO, npt.NDArray[np.int32]]:
     """Triplets of ``N_f``: fluid velocity basis at the multiplier points.
 
@@ -389,7 +399,10 @@ def collocation_coo(
         points: Current multiplier positions, replicated, ``(n, 2)``.
         multiplier_nodes: Global solid node index of each point, replicated.
         tree: :func:`owned_cell_tree` of the fluid mesh, to reuse.
-        locator: Locates the points instead (reusing the cells of its last call).
+        cells: The points' cells, from :func:`locate_points` or
+            :meth:`PointLocator.locate` (located here if not given).
+        indices: Whether to compute ``rows`` and ``cols`` (else None: with the
+            same cells as before they are the same, in the same order).
 
     Returns:
         ``(rows, cols, vals)`` for the points this process claims, and the
@@ -399,12 +412,15 @@ def collocation_coo(
         Collective (point location).
     """
     msh = V.mesh
-    cells = locator.locate(points) if locator is not None else locate_points(msh, points, tree)
+    if cells is None:
+        cells = locate_points(msh, points, tree)
     mine = np.flatnonzero(cells >= 0)
     c = cells[mine]
     X, J = pull_back(msh, c, points[mine])
     phi, _ = tabulate_at(V, X, J, derivatives=False)  # (n, 9)
     bs = V.dofmap.index_map_bs
+    if not indices:
+        return (None, None, np.repeat(phi.ravel(), bs)), cells
     gf = _global_nodes(V, c)  # (n, 9)
     bcmask = _bc_mask(V, bcs)
     lf = V.dofmap.list[c]
@@ -495,7 +511,8 @@ def fluid_stress_coo(
     points: npt.NDArray[np.float64],
     eta: float,
     tree: geometry.BoundingBoxTree | None = None,
-    locator: "PointLocator | None" = None,
+    cells: npt.NDArray[np.int32] | None = None,
+    indices: bool = True,
 ) -> tuple[COO, COO]:
     """Triplets of the I and P blocks of eq. (29) (SV sets).
 
@@ -511,7 +528,10 @@ def fluid_stress_coo(
         points: Current positions of the Gauss points (``quad.positions``).
         eta: Viscosity.
         tree: :func:`owned_cell_tree` of the fluid mesh, to reuse.
-        locator: Locates the points instead (reusing the cells of its last call).
+        cells: The points' cells, from :func:`locate_points` or
+            :meth:`PointLocator.locate` (located here if not given).
+        indices: Whether to compute the row and column indices (else None: with
+            the same cells as before they are the same, in the same order).
 
     Returns:
         ``(I, P)`` triplets, rows in the solid space, columns in ``V`` and ``Q``.
@@ -520,18 +540,15 @@ def fluid_stress_coo(
         Collective.
     """
     msh = V.mesh
-    cells = locator.locate(points) if locator is not None else locate_points(msh, points, tree)
+    if cells is None:
+        cells = locate_points(msh, points, tree)
     mine = np.flatnonzero(cells >= 0)
     c = cells[mine]
     X, J = pull_back(msh, c, points[mine])
     _, gphi = tabulate_at(V, X, J, derivatives=True)  # (n, 9, 2)
     chi, _ = tabulate_at(Q, X, J, derivatives=False)  # (n, 3)
     wg = quad.wgrad[mine]  # (n, 4, 2)
-    srows = quad.rows[mine]  # (n, 4, 2)
     bs = V.dofmap.index_map_bs
-    gf = _global_nodes(V, c)
-    fixed = _bc_mask(V, bcs)[bs * V.dofmap.list[c][:, :, None] + np.arange(bs)]
-    fcols = np.where(fixed, -1, bs * gf[:, :, None] + np.arange(bs))  # (n, 9, 2)
     # I[(a,i),(b,j)] = -eta (delta_ij grad psi_a . grad phi_b + dpsi_a/dx_j dphi_b/dx_i)
     dot = np.einsum("nak,nbk->nab", wg, gphi)
     eye = np.eye(bs)
@@ -539,12 +556,17 @@ def fluid_stress_coo(
         eye[None, None, :, None, :] * dot[:, :, None, :, None]
         + np.einsum("naj,nbi->naibj", wg, gphi)
     )
-    shape_I = Ivals.shape
-    Irows = np.broadcast_to(srows[:, :, :, None, None], shape_I)
-    Icols = np.broadcast_to(fcols[:, None, None, :, :], shape_I)
     # P[(a,i),k] = dpsi_a/dx_i chi_k
-    gq = _global_nodes(Q, c)  # (n, 3)
     Pvals = np.einsum("nai,nk->naik", wg, chi)
+    if not indices:
+        return (None, None, Ivals.ravel()), (None, None, Pvals.ravel())
+    srows = quad.rows[mine]  # (n, 4, 2)
+    gf = _global_nodes(V, c)
+    fixed = _bc_mask(V, bcs)[bs * V.dofmap.list[c][:, :, None] + np.arange(bs)]
+    fcols = np.where(fixed, -1, bs * gf[:, :, None] + np.arange(bs))  # (n, 9, 2)
+    Irows = np.broadcast_to(srows[:, :, :, None, None], Ivals.shape)
+    Icols = np.broadcast_to(fcols[:, None, None, :, :], Ivals.shape)
+    gq = _global_nodes(Q, c)  # (n, 3)
     Prows = np.broadcast_to(srows[:, :, :, None], Pvals.shape)
     Pcols = np.broadcast_to(gq[:, None, None, :], Pvals.shape)
     return (

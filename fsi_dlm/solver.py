@@ -342,26 +342,41 @@ class DLMSolver:
         moved = self.u if self.params.geometry_update else self._u_zero
         with self.timings.phase("coupling"):
             x = self.multipliers.positions(moved)
-            coo, _ = collocation_coo(
-                self.V, self.bcs_f, x, self.multipliers.nodes, locator=self._locators[0]
-            )
-            self._coo = {"N_f": coo}
-            # blocks of eq. (29): 0 v, 1 p, 2 u, 3 p_s, 4 lambda
-            parts = [(0, 4, coo), (4, 0, (coo[1], coo[0], coo[2]))]
+            cells = self._locators[0].locate(x)
+            xq = cells_q = None
             if self.quadrature is not None:
                 xq = self.quadrature.positions(moved)
-                I, P = fluid_stress_coo(
+                cells_q = self._locators[1].locate(xq)
+            # the same cells as the last build: the same triplet indices, new values
+            same = self._C is not None and not any(loc.changed for loc in self._locators)
+            coo, _ = collocation_coo(
+                self.V, self.bcs_f, x, self.multipliers.nodes, cells=cells, indices=not same
+            )
+            blocks = {"N_f": coo}
+            if self.quadrature is not None:
+                blocks["I"], blocks["P"] = fluid_stress_coo(
                     self.V,
                     self.Q,
                     self.bcs_f,
                     self.quadrature,
                     xq,
                     self.params.eta,
-                    locator=self._locators[1],
+                    cells=cells_q,
+                    indices=not same,
                 )
-                parts += [(2, 0, I), (2, 1, P)]
-                self._coo.update(I=I, P=P)
-            self._set_coupling(assembly.flat_coo(self._flat, parts))
+            if same:
+                self._coo = {k: (*self._coo[k][:2], v[2]) for k, v in blocks.items()}
+                order = [k for k in ("N_f", "N_f", "I", "P") if k in blocks]  # as in parts
+                vals = np.concatenate([blocks[k][2] for k in order])
+                size = self._flat.size
+                assembly.coo_matrix(self.comm, (None, None, vals), size, size, A=self._C)
+            else:
+                self._coo = blocks
+                # blocks of eq. (29): 0 v, 1 p, 2 u, 3 p_s, 4 lambda
+                parts = [(0, 4, coo), (4, 0, (coo[1], coo[0], coo[2]))]
+                if self.quadrature is not None:
+                    parts += [(2, 0, blocks["I"]), (2, 1, blocks["P"])]
+                self._set_coupling(assembly.flat_coo(self._flat, parts))
         if not self.checked_collocation:
             self.check_collocation()
             self.checked_collocation = True

@@ -223,12 +223,18 @@ def test_point_locator_follows_moving_points():
     shifts.append(shifts[-1] + 0.4 * HX * rng.uniform(-1, 1, (n, 2)))  # many leave their cell
     for shift in shifts:
         x = np.clip(points + shift, 0.0, [LENGTH, HEIGHT])  # stay in the mesh
-        coo, cells = collocation_coo(V, [], x, np.arange(n, dtype=np.int64), locator=locator)
+        located = locator.locate(x)
+        coo, cells = collocation_coo(V, [], x, np.arange(n, dtype=np.int64), cells=located)
+        assert np.array_equal(cells, located)
         claims = COMM.allreduce((cells >= 0).astype(np.int64), op=MPI.SUM)
         assert np.all(claims == 1)
         Nf = assembly.coo_matrix(COMM, coo, assembly.layout(V), _column_layout(n))
         assert np.max(np.abs(_apply_NfT(Nf, f) - _eval_global(f, x))) < TOL
         Nf.destroy()
+        assert np.array_equal(locator.locate(x), located) and not locator.changed  # same points
+    assert locator.changed is False
+    locator.locate(points)  # back to the start: many points change cells again
+    assert locator.changed
 
 
 def test_flat_numbering_matches_nest_conversion():
