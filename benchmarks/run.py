@@ -155,8 +155,8 @@ def worker(
     # fresh factorisation + solve of the final system, as the library measures it
     solver.ksp.reset()
     repeats = [solver.direct_solve_seconds() for _ in range(max(1, baseline_repeats))]
-    base_fact = sum(r[0] for r in repeats) / len(repeats)
-    base_solve = sum(r[1] for r in repeats) / len(repeats)
+    # the median repeat (by factorisation + solve): one disturbed timing does not move it
+    base_fact, base_solve = sorted(repeats, key=sum)[len(repeats) // 2]
     default = _default_mumps_baseline(solver, PETSc, MPI)
     rss_all = _rss_mb()
 
@@ -906,9 +906,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--baseline-repeats",
         type=int,
-        default=2,
+        default=3,
         metavar="N",
-        help="time the fresh factorisation + solve N times and use the mean (default 2)",
+        help="time the fresh factorisation + solve N times and use the median (default 3)",
     )
     parser.add_argument("--keep", action="store_true", help="keep the per-case folders")
     parser.add_argument(

@@ -25,10 +25,11 @@ The fluid and solid blocks come from the UFL forms in :mod:`fsi_dlm.forms`
 and are assembled once (the solid is linear and written on its reference
 configuration) and converted, once, into one AIJ matrix (:class:`FlatLayout`
 numbering). The coupling blocks (``N_f``, ``N_f^T``; ``I``, ``P`` for SV
-sets) are rebuilt from triplets whenever the multiplier points move, as one
-small AIJ matrix in the same numbering (:func:`flat_coo`); Krylov products
-use the sum of the two without forming it (:class:`SumOperator`), and only a
-factorisation assembles it.
+sets) are rebuilt from triplets whenever the points move, as small AIJ
+matrices in the same numbering (:func:`flat_coo`; one for the multiplier
+blocks, one for the fluid-stress blocks); Krylov products use the sum
+without forming it (:class:`SumOperator`), and only a factorisation
+assembles it.
 """
 
 from mpi4py import MPI
@@ -214,32 +215,33 @@ def flat_coo(layout: FlatLayout, parts: list[tuple[int, int, COO]]) -> COO:
 
 
 class SumOperator:
-    """``A + C`` as a PETSc (Python) matrix: a fixed AIJ matrix plus a small changing one.
+    """``A + C_1 + C_2 + ...`` as a PETSc (Python) matrix: a fixed AIJ matrix plus small ones.
 
     The system matrix of a pseudo-time step is the fixed part (fluid, solid
     and solid-multiplier blocks) plus the coupling blocks at the current
-    multiplier points. Krylov products need only ``A x + C x``; summing the
-    two into one AIJ matrix (a copy of the whole system) is needed only for
-    a factorisation.
+    points. Krylov products need only ``A x + sum_i C_i x``; summing them into
+    one AIJ matrix (a copy of the whole system) is needed only for a
+    factorisation.
 
     Args:
         A: The fixed part.
-        C: The changing part (same layout); replace with :attr:`C`.
+        Cs: The changing parts (same layout); :attr:`Cs` may be replaced.
     """
 
-    def __init__(self, A: PETSc.Mat, C: PETSc.Mat):
-        self.A, self.C = A, C
+    def __init__(self, A: PETSc.Mat, Cs: list[PETSc.Mat]):
+        self.A, self.Cs = A, list(Cs)
         self.mat = PETSc.Mat().createPython(A.getSizes(), _SumContext(self), comm=A.getComm())
         self.mat.setUp()
 
     def assembled(self) -> PETSc.Mat:
-        """A new AIJ matrix ``A + C``.
+        """A new AIJ matrix ``A + sum_i C_i``.
 
         Note:
             Collective.
         """
         S = self.A.copy()
-        S.axpy(1.0, self.C, structure=PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)
+        for C in self.Cs:
+            S.axpy(1.0, C, structure=PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)
         return S
 
     def destroy(self) -> None:
@@ -248,11 +250,12 @@ class SumOperator:
 
 
 class _SumContext:
-    """The petsc4py context of :class:`SumOperator`'s matrix: ``y = A x + C x``."""
+    """The petsc4py context of :class:`SumOperator`'s matrix: ``y = A x + sum_i C_i x``."""
 
     def __init__(self, op: SumOperator):
         self.op = op
 
     def mult(self, mat: PETSc.Mat, x: PETSc.Vec, y: PETSc.Vec) -> None:
         self.op.A.mult(x, y)
-        self.op.C.multAdd(x, y, y)
+        for C in self.op.Cs:
+            C.multAdd(x, y, y)

@@ -272,11 +272,11 @@ class DLMSolver:
         self._coo: dict[str, COO] = {}  # coupling triplets (block numbering) of the last build
         # the coupling blocks (N_f, N_f^T; I, P) in the flat numbering of the system, and
         # their triplet indices on this process (refilled in place while they stay the same)
-        self._C: PETSc.Mat | None = None
-        self._C_index: tuple[np.ndarray, np.ndarray] | None = None
+        self._C: dict[str, PETSc.Mat] = {}
+        self._C_index: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._fixed: PETSc.Mat | None = None  # AIJ of every other block, built once
         self._fixed_steady: bool | None = None
-        self._fixed_pattern: tuple[np.ndarray, np.ndarray] | None = None  # coupling it holds
+        self._fixed_pattern: dict[str, tuple] = {}  # the coupling sparsity it holds
         self._op: assembly.SumOperator | None = None  # fixed + coupling, for Krylov products
 
         self.ksp = PETSc.KSP().create(comm)
@@ -337,24 +337,25 @@ class DLMSolver:
         Note:
             Collective.
         """
-        if self._C is not None and not self.params.geometry_update:
+        if self._C and not self.params.geometry_update:
             return  # points stay at the undeformed positions: nothing to rebuild
         moved = self.u if self.params.geometry_update else self._u_zero
         with self.timings.phase("coupling"):
+            # blocks of eq. (29): 0 v, 1 p, 2 u, 3 p_s, 4 lambda. Each group is rebuilt
+            # with new triplet indices only if its points changed cells; else only the
+            # values are recomputed, in the same order.
             x = self.multipliers.positions(moved)
             cells = self._locators[0].locate(x)
-            xq = cells_q = None
+            new = "multipliers" not in self._C or self._locators[0].changed
+            Nf, _ = collocation_coo(
+                self.V, self.bcs_f, x, self.multipliers.nodes, cells=cells, indices=new
+            )
+            self._update_group("multipliers", {"N_f": Nf}, new)
             if self.quadrature is not None:
                 xq = self.quadrature.positions(moved)
                 cells_q = self._locators[1].locate(xq)
-            # the same cells as the last build: the same triplet indices, new values
-            same = self._C is not None and not any(loc.changed for loc in self._locators)
-            coo, _ = collocation_coo(
-                self.V, self.bcs_f, x, self.multipliers.nodes, cells=cells, indices=not same
-            )
-            blocks = {"N_f": coo}
-            if self.quadrature is not None:
-                blocks["I"], blocks["P"] = fluid_stress_coo(
+                new = "stress" not in self._C or self._locators[1].changed
+                I, P = fluid_stress_coo(
                     self.V,
                     self.Q,
                     self.bcs_f,
@@ -362,44 +363,57 @@ class DLMSolver:
                     xq,
                     self.params.eta,
                     cells=cells_q,
-                    indices=not same,
+                    indices=new,
                 )
-            if same:
-                self._coo = {k: (*self._coo[k][:2], v[2]) for k, v in blocks.items()}
-                order = [k for k in ("N_f", "N_f", "I", "P") if k in blocks]  # as in parts
-                vals = np.concatenate([blocks[k][2] for k in order])
-                size = self._flat.size
-                assembly.coo_matrix(self.comm, (None, None, vals), size, size, A=self._C)
-            else:
-                self._coo = blocks
-                # blocks of eq. (29): 0 v, 1 p, 2 u, 3 p_s, 4 lambda
-                parts = [(0, 4, coo), (4, 0, (coo[1], coo[0], coo[2]))]
-                if self.quadrature is not None:
-                    parts += [(2, 0, blocks["I"]), (2, 1, blocks["P"])]
-                self._set_coupling(assembly.flat_coo(self._flat, parts))
+                self._update_group("stress", {"I": I, "P": P}, new)
         if not self.checked_collocation:
             self.check_collocation()
             self.checked_collocation = True
 
-    def _set_coupling(self, coo: COO) -> None:
-        """Put the coupling triplets (flat numbering) into :attr:`_C`, in place if possible.
+    #: the coupling blocks of each group, ``(name, row block, column block, transposed)``
+    _GROUPS = {
+        "multipliers": [("N_f", 0, 4, False), ("N_f", 4, 0, True)],
+        "stress": [("I", 2, 0, False), ("P", 2, 1, False)],
+    }
 
-        Refilling in place is safe: the factorised matrix is a separate sum
-        (:meth:`SumOperator.assembled`), not a view of ``_C``.
+    def _update_group(self, group: str, blocks: dict[str, COO], new: bool) -> None:
+        """Put a group's triplets into its flat coupling matrix ``_C[group]``.
+
+        With ``new`` the indices are those of ``blocks``; otherwise ``blocks``
+        carry values only, in the order of the last build.
+        """
+        if not new:
+            self._coo.update({k: (*self._coo[k][:2], v[2]) for k, v in blocks.items()})
+            vals = np.concatenate([blocks[name][2] for name, *_ in self._GROUPS[group]])
+            size = self._flat.size
+            assembly.coo_matrix(self.comm, (None, None, vals), size, size, A=self._C[group])
+            return
+        self._coo.update(blocks)
+        parts = []
+        for name, rb, cb, transposed in self._GROUPS[group]:
+            r, c, v = blocks[name]
+            parts.append((rb, cb, (c, r, v) if transposed else (r, c, v)))
+        self._set_coupling(group, assembly.flat_coo(self._flat, parts))
+
+    def _set_coupling(self, group: str, coo: COO) -> None:
+        """Put flat triplets into ``_C[group]``, in place if their indices are unchanged.
+
+        Refilling in place is safe: the factorised matrix is a separate sum,
+        not a view of the coupling matrices.
         """
         rows, cols, _ = coo
-        old = self._C_index
+        size = self._flat.size
+        old = self._C_index.get(group)
         same = old is not None and np.array_equal(old[0], rows) and np.array_equal(old[1], cols)
-        same = self.comm.allreduce(same, op=MPI.LAND)
-        if same:
-            assembly.coo_matrix(self.comm, coo, self._flat.size, self._flat.size, A=self._C)
+        if self.comm.allreduce(same, op=MPI.LAND):
+            assembly.coo_matrix(self.comm, coo, size, size, A=self._C[group])
             return
-        if self._C is not None:
-            self._C.destroy()
-        self._C = assembly.coo_matrix(self.comm, coo, self._flat.size, self._flat.size)
-        self._C_index = (rows, cols)
+        if group in self._C:
+            self._C[group].destroy()
+        self._C[group] = assembly.coo_matrix(self.comm, coo, size, size)
+        self._C_index[group] = (rows, cols)
         if self._op is not None:
-            self._op.C = self._C
+            self._op.Cs = list(self._C.values())
 
     def check_collocation(self) -> None:
         """Refuse collocation points that the fluid velocity space cannot carry.
@@ -496,14 +510,15 @@ class DLMSolver:
             A.convert(PETSc.Mat.Type.AIJ)  # in place: A becomes AIJ
             for M in coupling.values():
                 M.destroy()
-            A.axpy(-1.0, self._C, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
+            for C in self._C.values():
+                A.axpy(-1.0, C, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
             self._fixed = A
-            self._fixed_pattern = self._C_index
+            self._fixed_pattern = dict(self._C_index)
             self._fixed_steady = steady
             if self._op is not None:
                 self._op.destroy()
-            self._op = assembly.SumOperator(self._fixed, self._C)
-        self._op.C = self._C
+            self._op = assembly.SumOperator(self._fixed, list(self._C.values()))
+        self._op.Cs = list(self._C.values())
         return self._fixed
 
     def _assembled(self, steady: bool) -> PETSc.Mat:
@@ -519,14 +534,19 @@ class DLMSolver:
             self._fixed_steady = None  # rebuild it with the current coupling sparsity
             self._fixed_matrix(steady)
         A = self._fixed.copy()
-        A.axpy(1.0, self._C, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
+        for C in self._C.values():
+            A.axpy(1.0, C, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
         return A
 
     def _fixed_sparsity(self, steady: bool) -> bool:
         """Whether the coupling has the sparsity the fixed matrix holds (on every process)."""
         self._fixed_matrix(steady)
-        old, new = self._fixed_pattern, self._C_index
-        same = old is new or (np.array_equal(old[0], new[0]) and np.array_equal(old[1], new[1]))
+        same = self._fixed_pattern.keys() == self._C_index.keys()
+        for group, new in self._C_index.items() if same else ():
+            old = self._fixed_pattern[group]
+            same = same and (
+                old is new or (np.array_equal(old[0], new[0]) and np.array_equal(old[1], new[1]))
+            )
         return bool(self.comm.allreduce(same, op=MPI.LAND))
 
     def _rhs(self, steady: bool, b: PETSc.Vec) -> None:
@@ -722,7 +742,8 @@ class DLMSolver:
             if self._P is not None and self._P_fixed_sparsity and self._fixed_sparsity(steady):
                 P = self._P
                 self._fixed.copy(P, structure=PETSc.Mat.Structure.SAME_NONZERO_PATTERN)
-                P.axpy(1.0, self._C, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
+                for C in self._C.values():
+                    P.axpy(1.0, C, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
             else:
                 P = self._assembled(steady)
                 self._P_fixed_sparsity = True

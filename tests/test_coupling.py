@@ -265,7 +265,7 @@ def test_flat_numbering_matches_nest_conversion():
     F = assembly.coo_matrix(
         COMM, (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)), flat.size, flat.size
     )
-    op = assembly.SumOperator(F, C)
+    op = assembly.SumOperator(F, [C])
     x, y = A.createVecs()
     x.setRandom()
     A.mult(x, y)
