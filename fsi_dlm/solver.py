@@ -138,6 +138,13 @@ REFACTOR_ITERATIONS = 12
 GUESS_CHANGES = 2
 
 
+def _same_indices(old: tuple | None, new: tuple) -> bool:
+    """Whether two ``(rows, cols)`` triplet index pairs are the same (on this process)."""
+    return old is not None and (
+        old is new or (np.array_equal(old[0], new[0]) and np.array_equal(old[1], new[1]))
+    )
+
+
 class SolverError(RuntimeError):
     """A numerical failure, described in words (``reason``) with what to change."""
 
@@ -277,6 +284,7 @@ class DLMSolver:
         self._fixed: PETSc.Mat | None = None  # AIJ of every other block, built once
         self._fixed_steady: bool | None = None
         self._fixed_pattern: dict[str, tuple] = {}  # the coupling sparsity it holds
+        self._fixed_builds = 0  # how many times it was built
         self._op: assembly.SumOperator | None = None  # fixed + coupling, for Krylov products
 
         self.ksp = PETSc.KSP().create(comm)
@@ -291,7 +299,7 @@ class DLMSolver:
         self._direct.setType("preonly")
         self._direct.setPC(self.ksp.getPC())
         self._P: PETSc.Mat | None = None  # the matrix whose factorisation the KSP holds
-        self._P_fixed_sparsity = False  # _P has the fixed matrix's sparsity
+        self._P_build = -1  # which build of the fixed matrix _P is a copy of (its sparsity)
         self._refactor_due = False  # the last Krylov solve needed too many iterations
         self._factor_seconds = 0.0  # what the current factorisation cost
         self.factorisations = 0
@@ -403,8 +411,7 @@ class DLMSolver:
         """
         rows, cols, _ = coo
         size = self._flat.size
-        old = self._C_index.get(group)
-        same = old is not None and np.array_equal(old[0], rows) and np.array_equal(old[1], cols)
+        same = _same_indices(self._C_index.get(group), (rows, cols))
         if self.comm.allreduce(same, op=MPI.LAND):
             assembly.coo_matrix(self.comm, coo, size, size, A=self._C[group])
             return
@@ -477,14 +484,16 @@ class DLMSolver:
             )
 
     # -- one linear solve --------------------------------------------------------------
-    def _fixed_matrix(self, steady: bool) -> PETSc.Mat:
-        """AIJ matrix of the blocks that never change (all but the coupling blocks), built once.
+    def _fixed_matrix(self, steady: bool, rebuild: bool = False) -> PETSc.Mat:
+        """AIJ matrix of the blocks that never change (all but the coupling blocks).
 
-        The nest is converted to one AIJ matrix (MUMPS solves about four times
-        faster on flat vectors than through VecNest, measured); its rows are
-        numbered block after block on each process (:class:`assembly.FlatLayout`).
+        Built once, and again (``rebuild``) when the coupling's sparsity has
+        changed and a sum must be formed. The nest is converted to one AIJ
+        matrix (MUMPS solves about four times faster on flat vectors than
+        through VecNest, measured); its rows are numbered block after block on
+        each process (:class:`assembly.FlatLayout`).
         """
-        if self._fixed is None or self._fixed_steady != steady:
+        if rebuild or self._fixed is None or self._fixed_steady != steady:
             if self._fixed is not None:
                 self._fixed.destroy()
             # the whole system at the current points, then the coupling taken out again:
@@ -515,6 +524,7 @@ class DLMSolver:
             self._fixed = A
             self._fixed_pattern = dict(self._C_index)
             self._fixed_steady = steady
+            self._fixed_builds += 1
             if self._op is not None:
                 self._op.destroy()
             self._op = assembly.SumOperator(self._fixed, list(self._C.values()))
@@ -531,8 +541,7 @@ class DLMSolver:
         the new sparsity first.
         """
         if not self._fixed_sparsity(steady):
-            self._fixed_steady = None  # rebuild it with the current coupling sparsity
-            self._fixed_matrix(steady)
+            self._fixed_matrix(steady, rebuild=True)  # with the current coupling sparsity
         A = self._fixed.copy()
         for C in self._C.values():
             A.axpy(1.0, C, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
@@ -541,12 +550,9 @@ class DLMSolver:
     def _fixed_sparsity(self, steady: bool) -> bool:
         """Whether the coupling has the sparsity the fixed matrix holds (on every process)."""
         self._fixed_matrix(steady)
-        same = self._fixed_pattern.keys() == self._C_index.keys()
-        for group, new in self._C_index.items() if same else ():
-            old = self._fixed_pattern[group]
-            same = same and (
-                old is new or (np.array_equal(old[0], new[0]) and np.array_equal(old[1], new[1]))
-            )
+        same = self._fixed_pattern.keys() == self._C_index.keys() and all(
+            _same_indices(self._fixed_pattern[g], idx) for g, idx in self._C_index.items()
+        )
         return bool(self.comm.allreduce(same, op=MPI.LAND))
 
     def _rhs(self, steady: bool, b: PETSc.Vec) -> None:
@@ -582,9 +588,10 @@ class DLMSolver:
 
         Args:
             steady: Solve the steady system (constraint ``N_f^T v = 0``).
-            guess_ratio: Krylov strategies: start from the last solution
-                extrapolated along the last change, ``y + r (y - y_prev)``;
-                ``r`` is the ratio of the last two changes (0: the last solution).
+            guess_ratio: Krylov strategies start from the last solution plus
+                the next change predicted from the last ones
+                (:meth:`_extrapolate`); with only one change known, this
+                ratio (of the last two changes) times that change.
 
         Raises:
             SolverError: If the factorisation fails or the solution is not finite.
@@ -739,14 +746,15 @@ class DLMSolver:
         """
         with self.timings.phase("assembly"):
             steady = self._fixed_steady
-            if self._P is not None and self._P_fixed_sparsity and self._fixed_sparsity(steady):
+            same = self._fixed_sparsity(steady) and self._P_build == self._fixed_builds
+            if self._P is not None and same:
                 P = self._P
                 self._fixed.copy(P, structure=PETSc.Mat.Structure.SAME_NONZERO_PATTERN)
                 for C in self._C.values():
                     P.axpy(1.0, C, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
             else:
                 P = self._assembled(steady)
-                self._P_fixed_sparsity = True
+                self._P_build = self._fixed_builds
         if self._P is not None and self._P is not P:
             self._P.destroy()
         lu = self.params.solver == "lu"

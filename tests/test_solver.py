@@ -181,3 +181,32 @@ def test_reuse_matches_lu(name):
     for k in ("ux", "uy"):
         assert rel(p_re[k], p_lu[k]) < 1e-8, k
     assert counts[1] == r_lu.steps and counts[0] < counts[1] / 2, counts
+
+
+def test_refactorisation_after_a_sparsity_change():
+    """After the points change cells and the whole system is assembled (which rebuilds the
+    fixed matrix for the new coupling sparsity, as the benchmark's floor does), the next
+    factorisation solves the current system (it does not refill the older matrix)."""
+    from petsc4py import PETSc
+
+    s = DLMSolver(Parameters(fluid=(20, 20), solid=(2, 10)).validate())
+    s.update_coupling()
+    s.solve(steady=False)  # the first factorisation, at the undeformed points
+    s.u.x.array[0::2] += 0.3 / 20  # every point moves 0.3 fluid cells: new cells
+    s.u.x.scatter_forward()
+    s.update_coupling()
+    A, b = s.system(steady=False)
+    x = A.createVecRight()
+    ksp = PETSc.KSP().create(s.comm)
+    ksp.setOperators(A)
+    ksp.setType("preonly")
+    ksp.getPC().setType("lu")
+    ksp.getPC().setFactorSolverType("mumps")
+    ksp.solve(b, x)
+    s._refactor_due = True  # as after a slow Krylov solve
+    s.solve(steady=False)
+    assert s.factorisations == 2
+    x.axpy(-1.0, s._xf)
+    assert x.norm() < 1e-10 * s._xf.norm()
+    for obj in (ksp, A, b, x):
+        obj.destroy()
