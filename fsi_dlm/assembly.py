@@ -233,15 +233,31 @@ class SumOperator:
         self.mat = PETSc.Mat().createPython(A.getSizes(), _SumContext(self), comm=A.getComm())
         self.mat.setUp()
 
-    def assembled(self) -> PETSc.Mat:
-        """A new AIJ matrix ``A + sum_i C_i``.
+    def assembled(self, subset: bool = False, out: PETSc.Mat | None = None) -> PETSc.Mat:
+        """``A + sum_i C_i`` as one AIJ matrix.
+
+        Args:
+            subset: The sparsity of every ``C_i`` lies within that of ``A``: the
+                sum is an in-place add into a copy of ``A`` (several times faster
+                than forming a new sparsity).
+            out: A matrix with the sparsity of ``A`` (an earlier sum with
+                ``subset``) to refill instead of a new one; implies ``subset``.
 
         Note:
             Collective.
         """
-        S = self.A.copy()
+        Structure = PETSc.Mat.Structure
+        if out is None:
+            S = self.A.copy()
+        else:
+            S = out
+            self.A.copy(S, structure=Structure.SAME_NONZERO_PATTERN)
+        if subset or out is not None:  # the C_i add into A's sparsity
+            pattern = Structure.SUBSET_NONZERO_PATTERN
+        else:
+            pattern = Structure.DIFFERENT_NONZERO_PATTERN
         for C in self.Cs:
-            S.axpy(1.0, C, structure=PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)
+            S.axpy(1.0, C, structure=pattern)
         return S
 
     def destroy(self) -> None:

@@ -542,10 +542,7 @@ class DLMSolver:
         """
         if not self._fixed_sparsity(steady):
             self._fixed_matrix(steady, rebuild=True)  # with the current coupling sparsity
-        A = self._fixed.copy()
-        for C in self._C.values():
-            A.axpy(1.0, C, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
-        return A
+        return self._op.assembled(subset=True)
 
     def _fixed_sparsity(self, steady: bool) -> bool:
         """Whether the coupling has the sparsity the fixed matrix holds (on every process)."""
@@ -748,10 +745,7 @@ class DLMSolver:
             steady = self._fixed_steady
             same = self._fixed_sparsity(steady) and self._P_build == self._fixed_builds
             if self._P is not None and same:
-                P = self._P
-                self._fixed.copy(P, structure=PETSc.Mat.Structure.SAME_NONZERO_PATTERN)
-                for C in self._C.values():
-                    P.axpy(1.0, C, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
+                P = self._op.assembled(out=self._P)
             else:
                 P = self._assembled(steady)
                 self._P_build = self._fixed_builds
