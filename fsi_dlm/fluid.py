@@ -37,7 +37,7 @@ from dolfinx import default_scalar_type, fem
 from fsi_dlm import assembly, problem
 from fsi_dlm.config import ConfigError
 from fsi_dlm.forms import body_load, inlet_traction, stokes_blocks, traction_load
-from fsi_dlm.periodic import Pairing, PeriodicMap, SplitReduction
+from fsi_dlm.periodic import Pairing, PeriodicMap, SplitReduction, trace_jump
 from fsi_dlm.timing import Timings
 
 __all__ = ["FluidBody", "PeriodicFluid"]
@@ -114,6 +114,22 @@ class FluidBody:
         """``v = P v_r + g`` after a solve (nothing without periodic parts)."""
         if self.periodic is not None:
             self.periodic.expand(v)
+
+    def sliding_jump(self, v: fem.Function, per_edge: int = 10) -> tuple[float, float]:
+        """The largest jump of ``v`` across the sliding pair as last paired, at its image's
+        nodes and at ``per_edge`` points inside each of its facets
+        (:func:`fsi_dlm.periodic.trace_jump`); ``(0, 0)`` without a sliding pair.
+
+        Note:
+            Collective.
+        """
+        for (ax, lo, hi, c), s in zip(self._specs, self.shifts, strict=True):
+            if not c.sliding:
+                continue
+            other = next(o for o in self._specs if o[0] != ax)
+            jump = None if c.jump is None else tuple(c.jump)
+            return trace_jump(v, Pairing(ax, lo, hi, s, jump), (other[1], other[2]), per_edge)
+        return 0.0, 0.0
 
     def wrap_points(self, x: npt.NDArray) -> tuple[npt.NDArray, npt.NDArray]:
         """Points ``(n, gdim)`` mapped into the domain across periodic sides, and the jumps.
@@ -426,6 +442,10 @@ class PeriodicFluid:
                     "whole opposite sides of the rectangular fluid domain, the periodic one at "
                     f"the larger coordinate (sides at {'xy'[ja]} = {ca:g} and {'xy'[jb]} = {cb:g})"
                 )
+            if c.pairing not in ("mortar", "nodal"):
+                raise ConfigError(
+                    f"periodic part {b.name!r}: pairing {c.pairing!r} must be 'mortar' or 'nodal'"
+                )
             if c.jump is not None and len(c.jump) != msh.geometry.dim:
                 raise ConfigError(f"periodic part {b.name!r}: jump {c.jump!r} must be a vector")
             out.append((ja, float(box_lo[ja]), float(box_hi[ja]), c))
@@ -471,7 +491,14 @@ class PeriodicFluid:
             return False
         fl = self.fluid
         pairings = [
-            Pairing(ax, lo, hi, s, None if c.jump is None else tuple(c.jump), mortar=c.sliding)
+            Pairing(
+                ax,
+                lo,
+                hi,
+                s,
+                None if c.jump is None else tuple(c.jump),
+                mortar=c.sliding and c.pairing == "mortar",
+            )
             for (ax, lo, hi, c), s in zip(self._specs, shifts, strict=True)
         ]
         try:
@@ -499,6 +526,22 @@ class PeriodicFluid:
             self.v_r.set(0.0)
         self.version += 1
         return True
+
+    def sliding_jump(self, v: fem.Function, per_edge: int = 10) -> tuple[float, float]:
+        """The largest jump of ``v`` across the sliding pair as last paired, at its image's
+        nodes and at ``per_edge`` points inside each of its facets
+        (:func:`fsi_dlm.periodic.trace_jump`); ``(0, 0)`` without a sliding pair.
+
+        Note:
+            Collective.
+        """
+        for (ax, lo, hi, c), s in zip(self._specs, self.shifts, strict=True):
+            if not c.sliding:
+                continue
+            other = next(o for o in self._specs if o[0] != ax)
+            jump = None if c.jump is None else tuple(c.jump)
+            return trace_jump(v, Pairing(ax, lo, hi, s, jump), (other[1], other[2]), per_edge)
+        return 0.0, 0.0
 
     def wrap_points(self, x: npt.NDArray) -> tuple[npt.NDArray, npt.NDArray]:
         """The images inside the box of points ``(n, gdim)`` beyond its periodic sides.

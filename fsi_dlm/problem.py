@@ -220,8 +220,12 @@ class Periodic:
     :class:`Paired`) at the smaller. A sliding pair (Lees-Edwards: the image
     moves past its partner) has the tangential shift ``s(t) = shift + rate
     t`` (modulo the side's length, the other pair's period); the engine then
-    pairs the sides by L2 projection (:mod:`fsi_dlm.periodic`, ``mortar``),
-    which is exact for the linear shear at any shift and conserves the flux.
+    pairs the sides by L2 projection (``pairing = "mortar"``,
+    :mod:`fsi_dlm.periodic`), which is exact for the linear shear at any
+    shift and conserves the flux, or nodally (``"nodal"``: each image node
+    takes the partner's trace at its shifted point, so the two traces agree
+    exactly at the image's nodes, but not between them, and the linear shear
+    is not exact unless the shift is a multiple of the cell size).
     The discontinuous pressure needs no condition; with no natural boundary
     left its constant is fixed by a zero mean (as in a closed box).
 
@@ -230,12 +234,16 @@ class Periodic:
         shift: Tangential shift at ``t = 0``.
         rate: Its rate of change (``gamma H`` for a sliding frame), 0 for none.
         jump: Velocity added across the pair (``(gamma H, 0)``), or None.
+        pairing: How a sliding pair is paired: ``"mortar"`` (L2 projection)
+            or ``"nodal"`` (interpolation at the shifted nodes); a pair that
+            does not slide is paired nodally either way (the two coincide).
     """
 
     partner: str
     shift: float = 0.0
     rate: float = 0.0
     jump: Sequence[float] | None = None
+    pairing: str = "mortar"
 
     @property
     def sliding(self) -> bool:

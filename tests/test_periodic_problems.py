@@ -24,6 +24,7 @@ import pytest
 from fsi_dlm.cli import main
 from fsi_dlm.config import ConfigError, Parameters
 from fsi_dlm.problem import Boundary, NoSlip, Paired, Periodic, Setup, Velocity, rectangle_fluid
+from fsi_dlm.particles import measure
 from fsi_dlm.run import run_case
 from fsi_dlm.solver import DLMSolver
 
@@ -59,25 +60,82 @@ def test_periodic_channel_poiseuille():
     assert solver.fluid.closed  # no natural boundary: the pressure's zero mean
 
 
-@pytest.mark.parametrize(("frame", "cells"), [((1.0, 1.0), (8, 8)), ((2.0, 1.0), (10, 6))])
-def test_shear_frame_linear_shear(frame, cells):
-    """The empty sliding frame: the linear shear (gamma y, 0) to 1e-10 at s = 0, 0.3 L, 0.77 L.
+@pytest.mark.parametrize(
+    ("frame", "cells", "drift"), [((1.0, 1.0), (8, 8), 0.0), ((2.0, 1.0), (10, 6), 0.25)]
+)
+def test_shear_frame_linear_shear(frame, cells, drift):
+    """The empty sliding frame: the linear shear (gamma y, drift) to 1e-10 at s = 0, 0.3 L,
+    0.77 L (the mortar pairing, the default; a uniform vertical drift is compatible with the
+    sliding sides).
 
     The shift moves with time (s = gamma H t mod L): the solver is set to the
     times of the three shifts, and the fluid's prolongation follows.
     """
     gamma = 0.5
     L, H = frame
-    p = Parameters(problem="shear-frame", frame=frame, fluid=cells, particles=0, shear_rate=gamma)
+    p = Parameters(
+        problem="shear-frame", frame=frame, fluid=cells, particles=0, shear_rate=gamma, drift=drift
+    )
     solver = DLMSolver(p.validate(), MPI.COMM_WORLD)
     for fraction in (0.0, 0.3, 0.77):
         solver.t = fraction * L / (gamma * H)
         solver.update_coupling()
         solver.solve(False)
         assert solver.fluid.periodic.shifts[1] == pytest.approx(fraction * L, abs=1e-12)
-        err, p_max = _error(solver, lambda x: np.vstack([gamma * x[1], 0 * x[1]]))
+        err, p_max = _error(solver, lambda x: np.vstack([gamma * x[1], drift + 0 * x[1]]))
         assert err < 1e-10, fraction
         assert p_max < 1e-10, fraction
+
+
+def test_disk_crossing_the_sliding_top():
+    """A stiff disk (radius 0.1, Ca = 1e-3) at (0, 0.41) in the frame drifting up at 0.5
+    (F(16x16), s_0 = 0.3, dt = 0.04, 8 steps): its centroid crosses y = H/2 at the fifth step.
+
+    * ``--sliding-pairing nodal``: the velocity's top and bottom traces agree at every top
+      node to round-off (1e-12) at every step (dolfinx's evaluation in the cells, not P);
+      between the nodes they do not (measured up to 7.0e-3), nor, at the nodes, with the
+      mortar pairing (up to 3.5e-3; both zero at the step whose shift 0.5 is a multiple of h).
+    * The trajectory is continuous across the top: the centroid rises by drift dt = 0.02
+      a step (to 2e-4, the crossing step included; measured 8e-5) and moves along x with the
+      undisturbed flow at its centre at the start of the step (explicit geometry), gamma y_c
+      (each disk of the sheared periodic lattice of images is a centre of symmetry of the
+      flow), to 5e-3 (measured 2.3e-3), for both pairings; their centroids agree to 1e-3.
+    """
+    dt, drift, steps = 0.04, 0.5, 8
+    paths, jumps = {}, {}
+    for pairing in ("nodal", "mortar"):
+        p = Parameters(
+            problem="shear-frame",
+            fluid=(16, 16),
+            particles=1,
+            radius=0.1,
+            center_y=0.41,
+            E=3e3,
+            dt=dt,
+            t_end=steps * dt,
+            drift=drift,
+            shift=0.3,
+            sliding_pairing=pairing,
+        ).validate()
+        solver = DLMSolver(p, MPI.COMM_WORLD)
+        c, j = [measure(solver.solids[0].u)["centroid"]], []
+
+        def on_step(s, step, tc, c=c, j=j):
+            j.append(s.fluid.periodic.sliding_jump(s.v))
+            c.append(measure(s.solids[0].u)["centroid"])
+
+        assert solver.run(on_step=on_step).converged
+        solver.close()
+        paths[pairing], jumps[pairing] = np.array(c), np.array(j)
+    assert np.abs(jumps["nodal"][:, 0]).max() < 1e-12
+    assert jumps["nodal"][:, 1].max() > 1e-4
+    assert jumps["mortar"][:, 0].max() > 1e-4
+    for c in paths.values():
+        assert c[4, 1] < 0.5 < c[5, 1]  # the crossing
+        v = np.diff(c, axis=0) / dt
+        assert np.abs(v[:, 1] - drift).max() * dt < 2e-4
+        assert np.abs(v[:, 0] - c[:-1, 1]).max() < 5e-3  # gamma = 1, y_c at the step's start
+    assert np.abs(paths["nodal"] - paths["mortar"]).max() < 1e-3
 
 
 def _channel_setup(comm, top, bottom_name="bottom"):

@@ -11,10 +11,16 @@ by ``s(t) = s_0 + gamma H t`` (mod ``L``; ``--shift`` is ``s_0``) and moving
 ``gamma H`` faster (the velocity jump ``(gamma H, 0)``), as in the sliding
 bi-periodic frames of Hwang, Hulsen and Meijer (J. Comput. Phys. 194, 2004).
 The engine pairs top and bottom by L2 projection (:mod:`fsi_dlm.periodic`,
-``mortar``), exact for the linear shear ``(gamma y, 0)`` at every shift. The
-velocity's constant mode (no wall) is fixed by its zero mean over the frame
-(``Fluid.mean_velocity``, the mean of the shear): the frame's centre is at
-rest; the pressure's constant by its zero mean.
+``mortar``, the default of ``--sliding-pairing``), exact for the linear shear
+``(gamma y, 0)`` at every shift, or nodally (``--sliding-pairing nodal``: the
+top and bottom traces agree exactly at the top nodes, not between them; the
+linear shear is not exact; docs/suspensions.md has the measured trade-off).
+The velocity's constant mode (no wall) is fixed by its mean over the frame
+(``Fluid.mean_velocity``, the mean of the shear, ``(0, --drift)``): with no
+drift the frame's centre is at rest; with it the flow is ``(gamma y,
+drift)`` (a uniform vertical velocity is compatible with the sliding frame)
+and a particle crosses the sliding top; the pressure's constant by its zero
+mean.
 
 ``--particles 1`` (the default) puts one free particle at ``(--center-x,
 --center-y)`` (the centre by default), with the options of ``shear-particle``
@@ -58,6 +64,20 @@ PARAMETERS = [
     Param("fluid", "32x32", "fluid mesh NXxNY", kind="mesh"),
     Param("shear_rate", 1.0, "shear rate gamma (the top image moves gamma H faster)"),
     Param("shift", 0.0, "initial shift s_0 of the top image (s = s_0 + gamma H t mod L)", "float"),
+    Param(
+        "sliding_pairing",
+        "mortar",
+        "top/bottom pairing: L2 projection (exact linear shear) or nodal (traces equal at the "
+        "top nodes)",
+        kind="choice",
+        choices=("mortar", "nodal"),
+    ),
+    Param(
+        "drift",
+        0.0,
+        "mean vertical velocity of the frame (the flow (gamma y, drift)): particles cross the top",
+        kind="float",
+    ),
     Param("particles", 1, "number of particles (0: the empty frame, 1: one at the centre)", "int"),
     Param("area_fraction", None, "area fraction of the particles (sets their size)"),
     Param("seed", 0, "seed of the particles' random positions (2 or more particles)", "int"),
@@ -313,13 +333,19 @@ def build(p, comm, at: np.ndarray | None = None) -> Setup:
             Boundary("bottom", Paired(), lambda x: np.isclose(x[1], -H / 2, atol=tol)),
             Boundary(
                 "top",
-                Periodic("bottom", shift=p.shift, rate=g * H, jump=(g * H, 0.0)),
+                Periodic(
+                    "bottom",
+                    shift=p.shift,
+                    rate=g * H,
+                    jump=(g * H, 0.0),
+                    pairing=p.sliding_pairing,
+                ),
                 lambda x: np.isclose(x[1], H / 2, atol=tol),
             ),
         ],
         eta=p.eta,
     )
-    fluid.mean_velocity = (0.0, 0.0)  # the shear's mean over the centred frame
+    fluid.mean_velocity = (0.0, p.drift)  # the shear's mean over the centred frame, the drift
     return Setup(fluid, *particles(p, comm, centres(p) if at is None else np.asarray(at)))
 
 
