@@ -115,22 +115,6 @@ class FluidBody:
         if self.periodic is not None:
             self.periodic.expand(v)
 
-    def sliding_jump(self, v: fem.Function, per_edge: int = 10) -> tuple[float, float]:
-        """The largest jump of ``v`` across the sliding pair as last paired, at its image's
-        nodes and at ``per_edge`` points inside each of its facets
-        (:func:`fsi_dlm.periodic.trace_jump`); ``(0, 0)`` without a sliding pair.
-
-        Note:
-            Collective.
-        """
-        for (ax, lo, hi, c), s in zip(self._specs, self.shifts, strict=True):
-            if not c.sliding:
-                continue
-            other = next(o for o in self._specs if o[0] != ax)
-            jump = None if c.jump is None else tuple(c.jump)
-            return trace_jump(v, Pairing(ax, lo, hi, s, jump), (other[1], other[2]), per_edge)
-        return 0.0, 0.0
-
     def wrap_points(self, x: npt.NDArray) -> tuple[npt.NDArray, npt.NDArray]:
         """Points ``(n, gdim)`` mapped into the domain across periodic sides, and the jumps.
 
@@ -528,9 +512,11 @@ class PeriodicFluid:
         return True
 
     def sliding_jump(self, v: fem.Function, per_edge: int = 10) -> tuple[float, float]:
-        """The largest jump of ``v`` across the sliding pair as last paired, at its image's
-        nodes and at ``per_edge`` points inside each of its facets
-        (:func:`fsi_dlm.periodic.trace_jump`); ``(0, 0)`` without a sliding pair.
+        """The largest jump of ``v`` across the sliding pair as last paired.
+
+        At its image's nodes and at ``per_edge`` points inside each of its
+        facets (:func:`fsi_dlm.periodic.trace_jump`); ``(0, 0)`` without a
+        sliding pair.
 
         Note:
             Collective.

@@ -23,8 +23,8 @@ import pytest
 
 from fsi_dlm.cli import main
 from fsi_dlm.config import ConfigError, Parameters
-from fsi_dlm.problem import Boundary, NoSlip, Paired, Periodic, Setup, Velocity, rectangle_fluid
 from fsi_dlm.particles import measure
+from fsi_dlm.problem import Boundary, NoSlip, Paired, Periodic, Setup, Velocity, rectangle_fluid
 from fsi_dlm.run import run_case
 from fsi_dlm.solver import DLMSolver
 
