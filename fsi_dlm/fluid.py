@@ -187,6 +187,7 @@ class FluidBody:
         gdim = fm.geometry.dim
         self.bcs: list[fem.DirichletBC] = []
         self.lift: fem.Function | None = None  # nonzero prescribed velocities, if any
+        self._glob_sorted: tuple | None = None  # for prescribed()
         ds = ufl.Measure("ds", domain=fm, subdomain_data=self.facet_tags)
         loads = []
         self._load_constants = []
@@ -317,13 +318,17 @@ class FluidBody:
         Zero where ``index`` is not a Dirichlet dof (or negative): the share of
         coupling entries whose fluid column is prescribed, for the lifting.
         """
-        imap, bs = self.V.dofmap.index_map, self.V.dofmap.index_map_bs
-        nloc = imap.size_local + imap.num_ghosts
-        glob = (
-            bs * imap.local_to_global(np.arange(nloc, dtype=np.int32))[:, None] + np.arange(bs)
-        ).ravel()
-        order = np.argsort(glob)
-        gsorted, gvals = glob[order], self.lift.x.array[order]
+        if self._glob_sorted is None:  # the local dofs' global indices, sorted (fixed)
+            imap, bs = self.V.dofmap.index_map, self.V.dofmap.index_map_bs
+            nloc = imap.size_local + imap.num_ghosts
+            glob = (
+                bs * imap.local_to_global(np.arange(nloc, dtype=np.int32))[:, None]
+                + np.arange(bs)
+            ).ravel()
+            order = np.argsort(glob)
+            self._glob_sorted = (order, glob[order])
+        order, gsorted = self._glob_sorted
+        gvals = self.lift.x.array[order]
         pos = np.clip(np.searchsorted(gsorted, index), 0, max(gsorted.size - 1, 0))
         ok = (index >= 0) & (gsorted[pos] == index)
         return np.where(ok, gvals[pos], 0.0) * vals

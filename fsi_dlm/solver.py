@@ -159,6 +159,8 @@ class DLMSolver:
             self._unknowns, comm, params.solver, petsc_options, timings=self.timings
         )
         self._coupled = False
+        #: the coupling triplets of the lifting at the current points (:meth:`_add_lifting`)
+        self._lifting: list | None = None
         self.checked_collocation = False
         self.newton_iterations = 0
         self.schur = None  # a fsi_dlm.schur.FluidSchur in physical time, where eligible
@@ -279,6 +281,7 @@ class DLMSolver:
                         I = self.fluid.reduce_coupling(I, "cols")
                     self.linear.set_coupling(f"stress{i}", [(ub, 0, I), (ub, 1, P)], new)
         self._coupled = True
+        self._lifting = None  # the points moved: the lifting's triplets anew
         if not self.checked_collocation:
             self.check_collocation()
             self.checked_collocation = True
@@ -416,24 +419,26 @@ class DLMSolver:
         velocity; with nonzero prescribed values ``g`` their share ``-N_f^T
         g`` (and ``-I g`` for SV sets) goes to the right-hand side.
         """
-        rows, vals = [], []
-        p = self.params
-        for i, s in enumerate(self.solids):
-            u_b, _, l_b = self._block(i)
-            moved = s.moved(p.geometry_update)
-            x = self.fluid.wrap_points(s.multipliers.positions(moved))[0]
-            cells = s.locators[0].locate(x)
-            (fr, mc, v), _ = collocation_coo(self.V, [], x, s.multipliers.nodes, cells=cells)
-            rows.append(self.linear.layout.flat_index(l_b, mc))
-            vals.append(-self.fluid.prescribed(fr, v))
-            if s.quadrature is not None:
-                xq = self.fluid.wrap_points(s.quadrature.positions(moved))[0]
-                cq = s.locators[1].locate(xq)
-                (ir, ic, iv), _ = fluid_stress_coo(
-                    self.V, self.Q, [], s.quadrature, xq, float(self.eta.value), cells=cq
-                )
-                rows.append(self.linear.layout.flat_index(u_b, ir))
-                vals.append(-self.fluid.prescribed(ic, iv))
+        if self._lifting is None:  # the triplets at the step's points, kept for its iterates
+            self._lifting = []
+            p = self.params
+            for i, s in enumerate(self.solids):
+                u_b, _, l_b = self._block(i)
+                moved = s.moved(p.geometry_update)
+                x = self.fluid.wrap_points(s.multipliers.positions(moved))[0]
+                cells = s.locators[0].locate(x)
+                (fr, mc, v), _ = collocation_coo(self.V, [], x, s.multipliers.nodes, cells=cells)
+                self._lifting.append((self.linear.layout.flat_index(l_b, mc), fr, v))
+                if s.quadrature is not None:
+                    xq = self.fluid.wrap_points(s.quadrature.positions(moved))[0]
+                    cq = s.locators[1].locate(xq)
+                    (ir, ic, iv), _ = fluid_stress_coo(
+                        self.V, self.Q, [], s.quadrature, xq, float(self.eta.value), cells=cq
+                    )
+                    self._lifting.append((self.linear.layout.flat_index(u_b, ir), ic, iv))
+        # the prescribed values now (they may change with time while the points stay)
+        rows = [r for r, _, _ in self._lifting]
+        vals = [-self.fluid.prescribed(fc, v) for _, fc, v in self._lifting]
         r = np.concatenate(rows)
         keep = r >= 0
         b.setValues(
