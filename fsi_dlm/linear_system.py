@@ -260,8 +260,14 @@ class BlockSystem:
             for M in extra:
                 M.destroy()
             Structure = PETSc.Mat.Structure
-            for group in apart:
-                A.axpy(1.0, self._C[group], structure=Structure.DIFFERENT_NONZERO_PATTERN)
+            if apart:  # one sum of all of them: each sum with a new pattern copies all of A
+                coos = [flat_coo(self.layout, self._parts[g]) for g in apart]
+                size = self.layout.size
+                M = assembly.coo_matrix(
+                    self.comm, tuple(np.concatenate(c) for c in zip(*coos)), size, size
+                )
+                A.axpy(1.0, M, structure=Structure.DIFFERENT_NONZERO_PATTERN)
+                M.destroy()
             for C in self._C.values():
                 A.axpy(-1.0, C, structure=Structure.SUBSET_NONZERO_PATTERN)
             self._fixed = A
