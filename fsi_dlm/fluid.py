@@ -322,8 +322,7 @@ class FluidBody:
             imap, bs = self.V.dofmap.index_map, self.V.dofmap.index_map_bs
             nloc = imap.size_local + imap.num_ghosts
             glob = (
-                bs * imap.local_to_global(np.arange(nloc, dtype=np.int32))[:, None]
-                + np.arange(bs)
+                bs * imap.local_to_global(np.arange(nloc, dtype=np.int32))[:, None] + np.arange(bs)
             ).ravel()
             order = np.argsort(glob)
             self._glob_sorted = (order, glob[order])

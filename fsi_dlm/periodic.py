@@ -42,7 +42,12 @@ Note:
     2.5e-3, 1.9e-3, 6.2e-4 on 8, 16, 32 cells; pressure error ~3e-2, not
     decreasing); even the linear shear is not reproduced (max error 2.9e-3 at
     shift 0.3 on 8 x 8 cells: the top traction's share, the integral of the
-    interpolated test function, differs from the bottom's).
+    interpolated test function, differs from the bottom's). What it does
+    give: the two traces agree exactly at every slave node (``P x + g``
+    holds to round-off), where the mortar pairing's differ by the
+    projection's error (measured, :func:`trace_jump` of a stiff disk crossing
+    the sliding top of ``shear-frame``, docs/suspensions.md: 6.7e-16 against
+    1.2e-3 at the nodes, 2.6e-3 against 1.5e-3 between them, 64 x 64 cells).
 
     A ``mortar`` pairing makes the top trace the L2 projection of the shifted
     bottom trace onto the top trace space instead (a mortar method whose

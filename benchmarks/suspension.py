@@ -1,0 +1,118 @@
+# Copyright (C) 2026 fsi_dlm developers
+#
+# This file is part of fsi_dlm
+#
+# SPDX-License-Identifier:    MIT
+"""Cost of a physical-time step of the 16-particle sliding frame against one factorisation + solve.
+
+``shear-frame --particles 16 --area-fraction 0.2 --seed 0 --E 3e3 --dt 0.02``
+(docs/suspensions.md) at F(``--fluid``): the mean wall (and process) time of
+a step (the coupling, the sliding pairing's new ``P`` and reduced fluid
+blocks, Newton's iterates of the 16 neo-Hookean disks, the linear solves)
+against the floor, one fresh MUMPS factorisation + solve of that step's
+system (the median of three, after the run), as in ``benchmarks/particle.py``.
+
+    .venv/bin/python benchmarks/suspension.py [--fluid 128x128] [--steps 10] \\
+        [--sliding-pairing mortar]
+
+Writes ``benchmarks/suspension_results.json`` (``--output`` to change; one
+record per fluid mesh and pairing, replaced when run again). Runs with one
+BLAS thread (``OPENBLAS_NUM_THREADS=1`` unless set), as ``benchmarks/run.py``
+does.
+"""
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import fsi_dlm  # noqa: F401, I001  (first: loads dolfinx_solver before dolfinx/petsc4py)
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from mpi4py import MPI
+
+import numpy as np
+
+from fsi_dlm import Parameters
+from fsi_dlm.solver import DLMSolver
+from fsi_dlm.timing import Timings
+
+HERE = Path(__file__).resolve().parent
+
+
+def run(fluid: str, steps: int, pairing: str) -> dict:
+    """One case: the step times, the solver's counts and the floor."""
+    comm = MPI.COMM_WORLD
+    cells = tuple(int(v) for v in fluid.split("x"))
+    p = Parameters(
+        problem="shear-frame",
+        particles=16,
+        area_fraction=0.2,
+        seed=0,
+        fluid=cells,
+        E=3e3,
+        dt=0.02,
+        t_end=steps * 0.02,
+        sliding_pairing=pairing,
+    ).validate()
+    timings = Timings()
+    s = DLMSolver(p, comm, timings=timings)
+    marks, cpu = [], []
+    t0, c0 = time.perf_counter(), time.process_time()
+
+    def on_step(solver, step, tc):
+        marks.append(time.perf_counter())
+        cpu.append(time.process_time())
+
+    result = s.run(on_step=on_step)
+    step_s = np.diff([t0, *marks])
+    cpu_s = np.diff([c0, *cpu])
+    floors = sorted((s.direct_solve_seconds() for _ in range(3)), key=sum)
+    fact, solve = floors[1]
+    rec = {
+        "fluid": fluid,
+        "sliding_pairing": pairing,
+        "processes": comm.size,
+        "unknowns": s.linear.layout.size[1],
+        "steps": result.steps,
+        "converged": result.converged,
+        "mean_step_s": float(step_s.mean()),
+        "mean_step_process_s": float(comm.allreduce(cpu_s.mean(), op=MPI.MAX)),
+        "floor_factorisation_s": fact,
+        "floor_solve_s": solve,
+        "ratio_mean_step_to_floor": float(step_s.mean() / (fact + solve)),
+        "factorisations": s.factorisations,
+        "krylov_iterations": s.krylov_iterations,
+        "newton_iterations": s.newton_iterations,
+        "timings": timings.as_dict(),
+        "load_average": os.getloadavg()[0],
+    }
+    s.close()
+    return rec
+
+
+def main() -> None:
+    """Run and write (merge) the result."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--fluid", default="128x128")
+    parser.add_argument("--steps", type=int, default=10)
+    parser.add_argument("--sliding-pairing", default="mortar", choices=("mortar", "nodal"))
+    parser.add_argument("--output", type=Path, default=HERE / "suspension_results.json")
+    args = parser.parse_args()
+    rec = run(args.fluid, args.steps, args.sliding_pairing)
+    if MPI.COMM_WORLD.rank != 0:
+        return
+    old = json.loads(args.output.read_text()) if args.output.exists() else []
+    key = (rec["fluid"], rec["sliding_pairing"], rec["processes"])
+    old = [r for r in old if (r["fluid"], r["sliding_pairing"], r.get("processes", 1)) != key]
+    args.output.write_text(json.dumps([*old, rec], indent=1) + "\n")
+    print(json.dumps({k: v for k, v in rec.items() if k != "timings"}, indent=1))
+    print(json.dumps(rec["timings"]))
+
+
+if __name__ == "__main__":
+    main()
