@@ -10,7 +10,9 @@
 a step (the coupling, the sliding pairing's new ``P`` and reduced fluid
 blocks, Newton's iterates of the 16 neo-Hookean disks, the linear solves)
 against the floor, one fresh MUMPS factorisation + solve of that step's
-system (the median of three, after the run), as in ``benchmarks/particle.py``.
+system (the median of three, after the run), as in ``benchmarks/particle.py``;
+both also in process time (the slowest process), which the other sessions of
+a shared machine disturb less than the wall time.
 
     .venv/bin/python benchmarks/suspension.py [--fluid 128x128] [--steps 10] \\
         [--sliding-pairing mortar]
@@ -71,8 +73,13 @@ def run(fluid: str, steps: int, pairing: str) -> dict:
     result = s.run(on_step=on_step)
     step_s = np.diff([t0, *marks])
     cpu_s = np.diff([c0, *cpu])
-    floors = sorted((s.direct_solve_seconds() for _ in range(3)), key=sum)
-    fact, solve = floors[1]
+    floors, floor_cpu = [], []
+    for _ in range(3):
+        c1 = time.process_time()
+        floors.append(s.direct_solve_seconds())
+        floor_cpu.append(comm.allreduce(time.process_time() - c1, op=MPI.MAX))
+    fact, solve = sorted(floors, key=sum)[1]
+    floor_process = float(np.median(floor_cpu))
     rec = {
         "fluid": fluid,
         "sliding_pairing": pairing,
@@ -85,6 +92,9 @@ def run(fluid: str, steps: int, pairing: str) -> dict:
         "floor_factorisation_s": fact,
         "floor_solve_s": solve,
         "ratio_mean_step_to_floor": float(step_s.mean() / (fact + solve)),
+        # the same in process time (less sensitive to the other sessions on a shared machine)
+        "floor_process_s": floor_process,
+        "ratio_process": float(comm.allreduce(cpu_s.mean(), op=MPI.MAX) / floor_process),
         "factorisations": s.factorisations,
         "krylov_iterations": s.krylov_iterations,
         "newton_iterations": s.newton_iterations,

@@ -677,8 +677,9 @@ def trace_jump(
     tol = 1e-10 * max(L, abs(pairing.hi - pairing.lo), 1.0)
     n = V.dofmap.index_map.size_local
     xy = V.tabulate_dof_coordinates()[:n, :2]
-    on = xy[np.abs(xy[:, j] - pairing.hi) < tol, t]
-    nodes = np.unique(np.round(np.concatenate(V.mesh.comm.allgather(on)) / tol)) * tol
+    on = np.concatenate(V.mesh.comm.allgather(xy[np.abs(xy[:, j] - pairing.hi) < tol, t]))
+    _, first = np.unique(np.round(on / tol), return_index=True)  # one of each (sorted)
+    nodes = on[first]  # the dofs' own coordinates, not rounded ones
     ends = nodes[::2]  # the facets' vertices (a Q2 side: vertex, midpoint, vertex, ...)
     frac = (np.arange(per_edge) + 0.5) / per_edge
     inner = (ends[:-1, None] + frac[None, :] * np.diff(ends)[:, None]).ravel()

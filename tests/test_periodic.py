@@ -36,7 +36,7 @@ from dolfinx import default_scalar_type, fem, geometry, mesh
 from fsi_dlm.assembly import coo_matrix, diagonal_matrix
 from fsi_dlm.assembly import layout as assembly_layout
 from fsi_dlm.forms import body_load, stokes_blocks
-from fsi_dlm.periodic import Pairing, PeriodicMap, SplitReduction
+from fsi_dlm.periodic import Pairing, PeriodicMap, SplitReduction, trace_jump
 
 ETA = 0.7
 
@@ -373,3 +373,25 @@ def test_split_reduction_equals_ptap():
             M.destroy()
     split.destroy()
     K.destroy()
+
+
+@pytest.mark.parametrize("mortar", [False, True])
+def test_trace_jump_nodal_and_mortar(mortar):
+    """``trace_jump`` of ``P x + g`` (any master values) at shift 0.3 (no multiple of h): the
+    nodal pairing's top trace equals the shifted bottom trace plus the jump at every top node
+    (to round-off), not between the nodes; the mortar pairing's at neither (measured, 6 x 6
+    cells, the field (sin 2 pi x, cos 2 pi x + y): nodal 7e-15 / 0.012, mortar 0.0063 /
+    0.0082)."""
+    comm, gamma, shift = MPI.COMM_WORLD, 0.5, 0.3
+    _, V, _ = _spaces(comm, (6, 6), (1.0, 1.0))
+    slide = Pairing(1, 0.0, 1.0, shift, (gamma, 0.0), mortar=mortar)
+    pm = PeriodicMap(V, [Pairing(0, 0.0, 1.0), slide])
+    w, out = fem.Function(V), fem.Function(V)
+    w.interpolate(lambda x: np.vstack([np.sin(2 * np.pi * x[0]), np.cos(2 * np.pi * x[0]) + x[1]]))
+    pm.expand(pm.master_values(w), out)
+    at_nodes, between = trace_jump(out, slide, (0.0, 1.0))
+    assert between > 1e-3
+    if mortar:
+        assert at_nodes > 1e-3
+    else:
+        assert at_nodes < 1e-13

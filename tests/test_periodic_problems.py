@@ -160,10 +160,12 @@ def _channel_setup(comm, top, bottom_name="bottom"):
         ((Periodic("bottom"), lambda x: np.isclose(x[1], 1.0) & (x[0] < 0.5 + 1e-9)), "whole"),
         ((Periodic("bottom"), lambda x: np.isclose(x[1], 1.0) | np.isclose(x[0], 1.0)), "one side"),
         ((Periodic("bottom", rate=1.0), lambda x: np.isclose(x[1], 1.0)), "sliding pair needs"),
+        ((Periodic("bottom", pairing="exact"), lambda x: np.isclose(x[1], 1.0)), "'exact' must"),
     ],
 )
 def test_periodic_parts_that_do_not_match(top, message):
-    """A partner that is no Paired part, half a side, a bent part, a sliding pair alone."""
+    """A partner that is no Paired part, half a side, a bent part, a sliding pair alone, an
+    unknown pairing."""
     p = Parameters(problem="periodic-channel", fluid=(4, 4), steady=True).validate()
     with pytest.raises(ConfigError, match=message):
         DLMSolver(p, MPI.COMM_WORLD, setup=_channel_setup(MPI.COMM_WORLD, top))
