@@ -235,13 +235,32 @@ def _files_present(folder: Path, case: Case) -> bool:
     return all((folder / n).exists() for n in names)
 
 
+def _same_parameters(stored: Any, expected: dict[str, Any], problem: str) -> bool:
+    """Whether a stored run's parameters are ``expected``.
+
+    A parameter the stored run does not name (a problem parameter added
+    since, e.g. ``shear-frame``'s ``sliding_pairing``) matches when
+    ``expected`` holds its default: a new parameter's default keeps the
+    behaviour from before it.
+    """
+    if not isinstance(stored, dict) or stored == expected:
+        return isinstance(stored, dict)
+    if set(stored) - set(expected):
+        return False
+    defaults = _plain(Parameters(problem=problem).to_dict())
+    missing = set(expected) - set(stored)
+    if any(k not in defaults or defaults[k] != expected[k] for k in missing):
+        return False
+    return all(stored[k] == expected[k] for k in stored)
+
+
 def _run_or_load(case: Case, folder: Path, comm: MPI.Comm) -> tuple[dict[str, Any], bool]:
     """The case's summary: read back when done with these parameters, else run (or resume)."""
     params = Parameters.from_dict(case.values, source=f"particle study case {case.id}")
     expected = _plain(params.to_dict())
     summary = read_json(folder / "summary.json", comm)
     if summary is not None:
-        if summary.get("parameters") != expected:
+        if not _same_parameters(summary.get("parameters"), expected, params.problem):
             raise ConfigError(
                 f"{folder}: holds a run with other parameters than case {case.id}; "
                 "remove the folder or use another --output"
@@ -252,7 +271,8 @@ def _run_or_load(case: Case, folder: Path, comm: MPI.Comm) -> tuple[dict[str, An
     resume = None
     if comm.rank == 0:
         resume = summary is None and (folder / checkpoint.FILENAME).exists()
-        resume = resume and read_json(folder / "study_case.json", MPI.COMM_SELF) == expected
+        stamp = read_json(folder / "study_case.json", MPI.COMM_SELF)
+        resume = resume and _same_parameters(stamp, expected, params.problem)
         if not resume:  # what a checkpoint left here belongs to
             folder.mkdir(parents=True, exist_ok=True)
             atomic_write_bytes(folder / "study_case.json", json.dumps(expected).encode())

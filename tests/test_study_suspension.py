@@ -49,3 +49,25 @@ def test_dilute_intrinsic_viscosity_of_elastic_disks():
     assert dilute_intrinsic_viscosity(1e-6, lam=0.0) == pytest.approx(2.0, rel=1e-8)
     values = [dilute_intrinsic_viscosity(ca) for ca in (0.01, 0.05, 0.1, 0.2, 0.4)]
     assert all(a > b for a, b in itertools.pairwise(values))
+
+
+def test_cases_from_before_new_parameters_are_read_back():
+    """A stored case that does not name a parameter added since (``shear-frame``'s
+    ``sliding_pairing``, ``drift``) is the same case when the new one is at its default, and
+    another case when it is not (or when the stored one names a parameter unknown now)."""
+    from fsi_dlm.config import Parameters
+    from fsi_dlm.study_particle import _plain, _same_parameters
+
+    def values(**kw):
+        p = Parameters(problem="shear-frame", particles=16, area_fraction=0.2, **kw)
+        return _plain(p.validate().to_dict())
+
+    expected = values()
+    old = {k: v for k, v in expected.items() if k not in ("sliding_pairing", "drift")}
+    assert _same_parameters(old, expected, "shear-frame")
+    assert _same_parameters(expected, expected, "shear-frame")
+    assert not _same_parameters(old, values(drift=0.5), "shear-frame")
+    assert not _same_parameters(old, values(sliding_pairing="nodal"), "shear-frame")
+    assert not _same_parameters({**expected, "gone": 1}, expected, "shear-frame")
+    assert not _same_parameters({**old, "seed": 3}, expected, "shear-frame")
+    assert not _same_parameters(None, expected, "shear-frame")
