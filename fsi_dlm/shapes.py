@@ -234,8 +234,11 @@ class Ellipse(Shape):
 
     kind, extent = "ellipse", "smaller semi-axis"
 
-    def __init__(self, center, a, b, angle=0.0, h=None, name="ellipse"):
+    def __init__(self, center, a, b, angle=0.0, h=None, name="ellipse", nodes="arc"):
         self.name = name
+        if nodes not in ("arc", "eccentric"):
+            raise ConfigError(f"{name}: nodes = {nodes!r}: must be 'arc' or 'eccentric'")
+        self.nodes = nodes
         self.center = _point(center, f"{self._label}: center")
         self.a = _number(a, f"{self._label}: a", positive=True)
         self.b = _number(b, f"{self._label}: b", positive=True)
@@ -262,7 +265,39 @@ class Ellipse(Shape):
             _check_quads(f"{self._label} (h = {self.h:g})")
 
         size = {"Mesh.MeshSizeMin": self.h, "Mesh.MeshSizeMax": self.h}
+        if self.nodes == "eccentric" and self.a != self.b:
+            size = {"Mesh.MeshSizeMin": 0.0, "Mesh.MeshSizeMax": 1e22}
+            return _mesh_on_root(comm, self._label, self._eccentric(build), QUAD_OPTIONS | size)
         return _mesh_on_root(comm, self._label, build, QUAD_OPTIONS | size)
+
+    def _eccentric(self, build: Callable) -> Callable:
+        """``build`` with a size callback: boundary nodes evenly spaced in the eccentric angle.
+
+        On the curve the size is ``c |dx/dt|`` at the eccentric angle ``t`` of the point
+        (``x = a cos t, y = b sin t`` in the ellipse's frame), with ``c`` such that the
+        mean over ``t`` is ``h``: as many boundary nodes as the even spacing gives. Inside,
+        gmsh's own size (extended from the boundary) capped at ``h``.
+        """
+        (cx, cy), a, b = self.center, self.a, self.b
+        cos, sin = math.cos(self.angle), math.sin(self.angle)
+        t = np.linspace(0.0, 2 * math.pi, 4097)[:-1]
+        c = self.h / float(np.mean(np.hypot(a * np.sin(t), b * np.cos(t))))
+
+        def size(dim, tag, x, y, z, lc):
+            if dim != 1:
+                return min(lc, self.h)
+            u, v = cos * (x - cx) + sin * (y - cy), -sin * (x - cx) + cos * (y - cy)
+            s = math.atan2(v / b, u / a)
+            return c * math.hypot(a * math.sin(s), b * math.cos(s))
+
+        def wrapped() -> None:
+            gmsh.model.mesh.setSizeCallback(size)
+            try:
+                build()
+            finally:
+                gmsh.model.mesh.removeSizeCallback()
+
+        return wrapped
 
     def occ(self) -> int:  # noqa: D102
         occ, (cx, cy), a, b, angle = gmsh.model.occ, self.center, self.a, self.b, self.angle

@@ -17,6 +17,9 @@ reference --problem ...`` through :func:`fsi_dlm.cli.main`, ``DIR/references/<id
 ``ellipse``     stiff ellipse (aspect 2, semi-major 0.15) over a full turn: period against
                 the body-fitted orbit and Jeffery (1922), centroid drift;
 ``dt``          the ellipse's angle at a fixed time for several dt: order in time;
+``dt-soft``     a soft disk's deformation D early in its transient (t ~ its relaxation
+                time) for dt halved four times: the order in dt of a quantity that the
+                time error dominates (backward Euler: first order);
 ``soft``        soft disks, Ca = 0.025 ... 0.2 in the box 2x1: steady D / Ca and angle;
 ``soft-box``    Ca = 0.025 in the box 4x2 at the same cell size (the small-Ca limit);
 ``aspect``      a stiff ellipse of another aspect ratio (3) over a quarter turn with the
@@ -62,7 +65,7 @@ __all__ = [
 logger = logging.getLogger(__name__)
 
 #: The groups of cases (``--parts``); ``dt`` and ``ellipse`` share the full-turn ellipse run.
-PARTS = ("disk", "disk-dt", "elongation", "soft", "dt", "ellipse", "soft-box", "aspect")
+PARTS = ("disk", "disk-dt", "elongation", "soft", "dt", "ellipse", "soft-box", "aspect", "dt-soft")
 
 SHEAR, ELONG = "shear-particle", "elongation-particle"
 STIFF_E = 3000.0  # Ca = eta gamma / (E / 3) = 1e-3
@@ -77,6 +80,8 @@ SIZES = {
         # aspect ratios, mesh; run to 0.3 x 1.1 x Jeffery's period (the box slows it ~10 %)
         "aspect": ((3.0,), "128x64", 0.33),
         "dt": ((0.04, 0.01, 0.005), 2.0),
+        # Ca, mesh, time of D, the steps (halved)
+        "dt_soft": (0.2, "64x32", 0.4, (0.04, 0.02, 0.01, 0.005, 0.0025)),
         "soft": ((0.025, 0.05, 0.1, 0.2, 0.4), "128x64", 4.0, 0.2),
         "soft_box": (0.025, "4x2", "256x128", 3.0),
         "elongation": ((1, 2, 4), 24, 2.0, (1, 2, 4, 8)),
@@ -91,6 +96,7 @@ SIZES = {
         "ellipse": ("48x24", 0.4),
         "aspect": ((3.0,), "48x24", 0.02),
         "dt": ((0.08, 0.04), 0.4),
+        "dt_soft": (0.2, "32x16", 0.2, (0.04, 0.02, 0.01)),
         "soft": ((0.1, 0.2), "32x16", 0.6, 0.2),
         "soft_box": (0.2, "4x2", "64x32", 0.4),
         "elongation": ((1, 2), 12, 0.6, (1, 2)),
@@ -180,6 +186,12 @@ def plan(quick: bool, parts: list[str] | None = None) -> tuple[list[Case], dict[
                 )
             )
             refs[f"orbit-a{r:g}"] = [*disk[:2], "--box", "2x1", *_options(e), *z["ref_orbit"]]
+    if "dt-soft" in parts:  # the transient of a soft disk: D at a fixed early time
+        ca, m, t_d, dts = z["dt_soft"]
+        for dt in dts:
+            v = _shear(m, t_d, dt=dt, shape="disk", radius=0.1, E=3.0 / ca)
+            info = {"Ca": ca, "fluid": m, "dt": dt}
+            cases.append(Case(f"soft-Ca{ca:g}-F{m}-dt{dt:g}-t{t_d:g}", "dt-soft", v, info))
     cas, mesh, t_soft, snap = z["soft"]
     if "soft" in parts:
         for ca in cas:

@@ -122,6 +122,37 @@ def _disk_dt(cases: list, summaries: dict[str, dict], ref: float) -> dict[str, A
     return {"window": list(window), "meshes": meshes, "rates": rates}
 
 
+def _dt_soft(cases: list, summaries: dict[str, dict], t_at: float) -> dict[str, Any]:
+    """A soft disk's D (and angle) at ``t_at`` for each dt; observed orders; extrapolation.
+
+    The orders come from the differences between consecutive (halved) steps, which need no
+    reference: ``p = log2(d(2 dt) / d(dt))``. The value extrapolated to dt = 0 is
+    Richardson's from the two smallest steps with the last observed order; each step's
+    error is given against it.
+    """
+    rows = []
+    for c in sorted(cases, key=lambda c: -c.info["dt"]):
+        h = history(summaries[c.id])
+        D, th = float(np.interp(t_at, h["t"], h["D"])), float(np.interp(t_at, h["t"], h["theta"]))
+        rows.append({"dt": c.info["dt"], "D": D, "D_over_Ca": D / c.info["Ca"], "theta": th})
+    dts = [r["dt"] for r in rows]
+    out: dict[str, Any] = {"time": t_at, "Ca": cases[0].info["Ca"], "fluid": cases[0].info["fluid"]}
+    for key in ("D", "theta"):
+        diffs = [a[key] - b[key] for a, b in itertools.pairwise(rows)]
+        orders = _rates(dts[:-1], diffs)
+        for r, d, p in zip(rows, [None, *diffs], [None, None, *orders], strict=False):
+            r[f"{key}_difference"], r[f"{key}_order"] = d, p
+        p = orders[-1] if orders else None
+        x = None
+        if p is not None and p > 0 and math.isclose(dts[-2], 2 * dts[-1]):
+            x = rows[-1][key] + (rows[-1][key] - rows[-2][key]) / (2**p - 1)
+        for r in rows:
+            r[f"{key}_error"] = None if x is None else r[key] - x
+        out[key] = {"orders": orders, "extrapolated": x, "order_used": p}
+    out["rows"] = rows
+    return out
+
+
 def _dt(case) -> float:
     return float(Parameters.from_dict(case.values).dt)  # the problem's default if not given
 
@@ -243,6 +274,8 @@ def analyse(
             "orders": orders,
             "turned_at_time": abs(rows[-1]["theta"] - float(pts[0][1]["theta"][0])),
         }
+    if by["dt-soft"]:
+        rec["dt_soft"] = _dt_soft(by["dt-soft"], summaries, z["dt_soft"][2])
     if by["soft"]:
         rows = []
         for c in by["soft"]:
@@ -343,6 +376,21 @@ TABLES = {
         ],
     ),
     "dt": ("rows", ["dt", "theta", "difference", "order", "minus_smallest"]),
+    "dt_soft": (
+        "rows",
+        [
+            "dt",
+            "D",
+            "D_over_Ca",
+            "D_difference",
+            "D_order",
+            "D_error",
+            "theta",
+            "theta_difference",
+            "theta_order",
+            "theta_error",
+        ],
+    ),
     "soft": (
         "rows",
         [

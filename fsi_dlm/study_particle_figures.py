@@ -15,6 +15,8 @@ and returns the PNGs by name:
 - ``particle_ellipse.png``: the ellipse's angle in time and its rate against its angle,
   with the body-fitted orbit (``omega*(phi)`` integrated in time) and Jeffery's;
 - ``particle_dt.png``: the angle at a fixed time against dt;
+- ``particle_dt_soft.png``: a soft disk's D in time for each dt, and D at a fixed early
+  time against dt (differences, error against the extrapolated value, first order);
 - ``particle_soft.png``: ``D / Ca`` and the angle of the soft disks in time, and their
   late-time values against Ca;
 - ``particle_snapshot.png``: the most deformed soft disk, streamlines, and a material
@@ -186,6 +188,35 @@ def _dt(rec: dict) -> bytes:
     return _png(fig)
 
 
+def _dt_soft(rec: dict, cases: list, outdir: Path) -> bytes:
+    plt = _plt()
+    d = rec["dt_soft"]
+    rows, T, ca = d["rows"], d["time"], d["Ca"]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
+    for c in sorted((c for c in cases if c.group == "dt-soft"), key=lambda c: -c.info["dt"]):
+        h = _hist(outdir, c)
+        a.plot(h["t"], h["D"] / ca, ".-", ms=3, lw=1, label=f"dt = {c.info['dt']:g}")
+    if d["D"]["extrapolated"] is not None:
+        a.plot([T], [d["D"]["extrapolated"] / ca], "k*", ms=9, label="extrapolated to dt = 0")
+    a.axvline(T, color="0.7", lw=0.8)
+    a.set(xlabel="t", ylabel="D / Ca")
+    a.set_title(f"soft disk, Ca = {ca:g}, F({d['fluid']}): the transient", fontsize=10)
+    a.legend(fontsize=8)
+    dts = np.array([r["dt"] for r in rows])
+    diff = np.abs([r["D_difference"] for r in rows[1:]])
+    b.loglog(dts[1:], diff, "o-", label="|D(2 dt) - D(dt)|")
+    if d["D"]["extrapolated"] is not None:
+        err = np.abs([r["D_error"] for r in rows])
+        b.loglog(dts, err, "s-", label="|D(dt) - D extrapolated|")
+    b.loglog(dts, diff[0] * dts / dts[1], "k--", lw=1, label="first order")
+    b.loglog(dts, diff[0] * (dts / dts[1]) ** 2, "k:", lw=1, label="second order")
+    orders = ", ".join(f"{p:.2f}" for p in d["D"]["orders"])
+    b.set(xlabel="dt", ylabel=f"D at t = {T:g}")
+    b.set_title(f"observed orders of D(t = {T:g}): {orders}", fontsize=10)
+    b.legend(fontsize=8)
+    return _png(fig)
+
+
 def _soft(rec: dict, cases: list, outdir: Path) -> bytes:
     plt = _plt()
     fig, ((a, b), (c, d)) = plt.subplots(2, 2, figsize=(11, 8))
@@ -349,6 +380,8 @@ def draw_all(record: dict[str, Any], cases: list, outdir: Path) -> dict[str, byt
         out["particle_ellipse.png"] = _ellipse(record, cases, outdir)
     if "dt" in record and len(record["dt"]["rows"]) > 2:
         out["particle_dt.png"] = _dt(record)
+    if "dt_soft" in record and len(record["dt_soft"]["rows"]) > 2:
+        out["particle_dt_soft.png"] = _dt_soft(record, cases, outdir)
     if "soft" in record:
         out["particle_soft.png"] = _soft(record, cases, outdir)
         out["particle_snapshot.png"] = _snapshot(record, cases, outdir)

@@ -39,6 +39,14 @@ PARAMETERS = [
     Param("aspect", 2.0, "ellipse: semi-major over semi-minor axis (>= 1)"),
     Param("angle", 0.0, "initial angle of the major axis from the x axis (radians)", kind="float"),
     Param("solid_h", None, "solid mesh size (default 1.5 fluid cells)"),
+    Param(
+        "solid_nodes",
+        "eccentric",
+        "ellipse: its boundary nodes evenly spaced in the eccentric angle (the affine image "
+        "of a regular polygon: the exact second moments' aspect) or in arc length",
+        kind="choice",
+        choices=("eccentric", "arc"),
+    ),
     Param("E", 3.0e3, "Young's modulus (mu = E/3; Ca = eta gamma / mu)"),
     Param("eta", 1.0, "fluid viscosity"),
     Param(
@@ -64,7 +72,8 @@ def shape(p):
     h = p.solid_h if p.solid_h is not None else 1.5 * fluid_cell(p)
     if p.shape == "disk":
         return shapes.Disk((0.0, 0.0), p.radius, h, name="particle")
-    return shapes.Ellipse((0.0, 0.0), p.radius, p.radius / p.aspect, p.angle, h, name="particle")
+    a, b = p.radius, p.radius / p.aspect
+    return shapes.Ellipse((0.0, 0.0), a, b, p.angle, h, name="particle", nodes=p.solid_nodes)
 
 
 def validate(p) -> None:
