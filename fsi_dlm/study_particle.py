@@ -22,7 +22,7 @@ reference --problem ...`` through :func:`fsi_dlm.cli.main`, ``DIR/references/<id
                 time error dominates (backward Euler: first order);
 ``soft``        soft disks, Ca = 0.025 ... 0.2 in the box 2x1: steady D / Ca and angle;
 ``soft-box``    Ca = 0.025 in the box 4x2 at the same cell size (the small-Ca limit);
-``aspect``      a stiff ellipse of another aspect ratio (3) over a quarter turn with the
+``aspect``      stiff ellipses of other aspect ratios (1.5, 3, 4) over a quarter turn with the
                 problem's defaults (dt, solid mesh size): period against the body-fitted
                 orbit (the defaults must hold without tuning per case);
 ``elongation``  a disk in planar elongation (Ca_e = 0.01), boxes 1, 2, 4: D against the
@@ -78,7 +78,7 @@ SIZES = {
         "disk_dt": ({"64x32": (0.01, 0.005), "128x64": (0.01, 0.005), "256x128": (0.01,)}, 1.5),
         "ellipse": ("128x64", 18.0),
         # aspect ratios, mesh; run to 0.3 x 1.1 x Jeffery's period (the box slows it ~10 %)
-        "aspect": ((3.0,), "128x64", 0.33),
+        "aspect": ((1.5, 3.0, 4.0), "128x64", 0.33),
         "dt": ((0.04, 0.01, 0.005), 2.0),
         # Ca, mesh, time of D, the steps (halved)
         "dt_soft": (0.2, "64x32", 0.4, (0.04, 0.02, 0.01, 0.005, 0.0025)),
@@ -185,7 +185,8 @@ def plan(quick: bool, parts: list[str] | None = None) -> tuple[list[Case], dict[
                     {"aspect": r},
                 )
             )
-            refs[f"orbit-a{r:g}"] = [*disk[:2], "--box", "2x1", *_options(e), *z["ref_orbit"]]
+            refs[f"orbit-a{r:g}"] = [*disk[:2], "--box", "2x1", "--fluid", m, *_options(e)]
+            refs[f"orbit-a{r:g}"] += z["ref_orbit"]  # --fluid: the solid mesh size must fit
     if "dt-soft" in parts:  # the transient of a soft disk: D at a fixed early time
         ca, m, t_d, dts = z["dt_soft"]
         for dt in dts:

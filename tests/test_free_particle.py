@@ -109,6 +109,28 @@ def test_parallel_equals_serial(runs, tempdir):
     assert np.max(np.abs(np.subtract(a["D"], b["D"]))) <= 1e-8
 
 
+def test_soft_transient_is_first_order_in_dt(tempdir):
+    """Backward Euler: D of a soft disk early in its transient converges at first order in dt.
+
+    Ca = 0.2 (E = 15), at t = 0.2 (its Kelvin-Voigt relaxation time is of the order of
+    Ca / gamma), dt = 0.04, 0.02, 0.01: the observed order from the two differences needs
+    no reference value; the expectation (order 1) is the scheme's. Measured 0.94 here
+    (0.93, 0.97, 0.98 at F(64x32) down to dt = 0.0025: ``study particle --parts dt-soft``).
+    """
+    soft = ["--problem", "shear-particle", "--fluid", "32x16", "--radius", "0.1", "--E", "15"]
+    D = []
+    for dt in ("0.04", "0.02", "0.01"):
+        out = tempdir / f"soft-dt{dt}"
+        argv = ["run", *soft, "--dt", dt, "--t-end", "0.2", "--no-fields", "--output", str(out)]
+        assert main(argv) == 0
+        p = json.loads((out / "summary.json").read_text())["particles"][0]
+        assert p["t"][-1] == pytest.approx(0.2)
+        D.append(p["D"][-1])
+    d1, d2 = D[1] - D[0], D[2] - D[1]
+    assert d1 > 0 and d2 > 0  # D grows towards its steady value; smaller steps lag less
+    assert 0.7 < np.log2(d1 / d2) < 1.4  # measured 0.936
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [

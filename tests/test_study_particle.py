@@ -9,7 +9,8 @@ The quick study (every part but the 4x2 box) runs once for the module through th
 command line; the tests check what its record says against physics, not against the
 code's own earlier numbers: a free stiff disk turns at the body-fitted torque-free rate
 (slower than the unbounded -gamma/2), a sheared box slows the ellipse's orbit relative
-to Jeffery's, smaller time steps change the angle less, soft disks stretch towards
+to Jeffery's, smaller time steps change the angle less, a soft disk's early D converges
+at first order in dt (backward Euler), soft disks stretch towards
 D = Ca near 45 degrees, a disk in elongation deforms as the linearised body-fitted
 reference says and more in a smaller box; areas are conserved. Rerunning reads every
 case back. Serial and ``mpirun -n 2``.
@@ -30,7 +31,7 @@ from fsi_dlm.elastic_disk_theory import steady_state
 from fsi_dlm.study_particle import PARTS, plan
 
 COMM = MPI.COMM_WORLD
-PARTS_RUN = "disk,disk-dt,elongation,soft,dt,ellipse"
+PARTS_RUN = "disk,disk-dt,elongation,soft,dt,ellipse,dt-soft"
 
 
 @pytest.fixture(scope="module")
@@ -50,9 +51,9 @@ def test_structure_and_files(study):
     assert all(r["status"] == "done" for r in rec["cases"])
     assert set(rec["references_args"]) == set(refs)
     assert rec["quick"] and rec["mpi_size"] == COMM.size
-    for name in ("disk", "dt", "soft", "elongation", "cases", "ellipse"):
+    for name in ("disk", "dt", "soft", "elongation", "cases", "ellipse", "dt_soft"):
         assert (path / "fig" / f"particle_{name}.csv").stat().st_size > 0
-    for name in ("disk", "ellipse", "dt", "soft", "snapshot", "elongation"):
+    for name in ("disk", "ellipse", "dt", "soft", "snapshot", "elongation", "dt_soft"):
         assert (path / "fig" / f"particle_{name}.png").read_bytes()[:4] == b"\x89PNG"
     assert json.loads((path / "fig" / "particle_study.json").read_text())["disk"] == rec["disk"]
 
@@ -90,6 +91,16 @@ def test_ellipse_orbit_and_time_step(study):
     rows = rec["dt"]["rows"]
     assert [r["dt"] for r in rows] == sorted((r["dt"] for r in rows), reverse=True)
     assert abs(rows[2]["difference"]) < abs(rows[1]["difference"]) < 1e-2
+
+
+def test_soft_transient_order_in_dt(study):
+    """D early in a soft disk's transient: first order in dt (backward Euler), extrapolated."""
+    d = study[1]["dt_soft"]
+    rows = d["rows"]
+    assert [r["dt"] for r in rows] == [0.04, 0.02, 0.01] and d["time"] == 0.2
+    assert 0.7 < d["D"]["orders"][-1] < 1.4  # measured 0.94
+    errors = [abs(r["D_error"]) for r in rows]  # against Richardson's value from that order
+    assert errors == sorted(errors, reverse=True) and errors[-1] < 0.5 * errors[-2]
 
 
 def test_soft_disks_stretch_towards_small_deformation(study):
