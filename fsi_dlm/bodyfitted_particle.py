@@ -101,7 +101,7 @@ def rotated(setup: Setup, angle: float) -> Setup:
     """The setup with its particle's major axis at ``angle`` (radians) from x."""
     s = particle(setup)
     sh = s.shape
-    shape = Ellipse(sh.center, sh.a, sh.b, angle, sh.h, name=sh.name)
+    shape = Ellipse(sh.center, sh.a, sh.b, angle, sh.h, name=sh.name, nodes=sh.nodes)
     return Setup(setup.fluid, [dataclasses.replace(s, shape=shape)])
 
 

@@ -144,8 +144,48 @@ CURVED = {
         lambda h: Ellipse((0.2, -0.1), 1.0, 0.5, angle=0.6, h=h),
         {"boundary": _ellipse_perimeter(1.0, 0.5)},
     ),
+    "ellipse-eccentric": (
+        lambda h: Ellipse((0.2, -0.1), 1.0, 1 / 3, angle=0.6, h=h, nodes="eccentric"),
+        {"boundary": _ellipse_perimeter(1.0, 1 / 3)},
+    ),
     "half-disk": (lambda h: HalfDisk((1.0, 0.0), 1.0, h), {"base": 2.0, "arc": np.pi}),
 }
+
+
+def _axes_ratio(sm: SolidMesh, shape: Ellipse) -> float:
+    """``sqrt`` of the ratio of the mesh's central second moments along the ellipse's axes."""
+    X = ufl.SpatialCoordinate(sm.mesh)
+    c, s = np.cos(shape.angle), np.sin(shape.angle)
+    d = X - ufl.as_vector(shape.center)
+    u, v = c * d[0] + s * d[1], -s * d[0] + c * d[1]  # the axes' frame (centroid: the centre)
+    dx = ufl.dx(domain=sm.mesh, metadata={"quadrature_degree": 4})
+    m = [COMM.allreduce(fem.assemble_scalar(fem.form(f * f * dx))) for f in (u, v)]
+    return float(np.sqrt(m[0] / m[1]))
+
+
+def test_eccentric_nodes_keep_the_axes_ratio():
+    """Boundary nodes evenly spaced in the eccentric angle: an affine image of a regular polygon.
+
+    Its second moments are those of the regular polygon (isotropic) stretched by ``a`` and
+    ``b``, so their axes ratio is ``a / b`` exactly, where the nodes evenly spaced in arc
+    length give a blunter polygon (fewer nodes at the ends of the major axis).
+    """
+    a, b, h = 0.15, 0.05, 0.0234375  # the shear-particle ellipse of aspect 3 at F(128x64)
+    ecc, arc = (Ellipse((0.1, 0.2), a, b, angle=0.3, h=h, nodes=n) for n in ("eccentric", "arc"))
+    sm = ecc.mesh(COMM)
+    x = _part_nodes(sm, "boundary")
+    assert _on_curve(ecc, x).max() < 1e-12
+    c, s = np.cos(ecc.angle), np.sin(ecc.angle)
+    d = x - np.asarray(ecc.center)
+    t = np.unique(
+        np.round(np.arctan2((-s * d[:, 0] + c * d[:, 1]) / b, (c * d[:, 0] + s * d[:, 1]) / a), 12)
+    )
+    steps = np.diff(np.r_[t, t[0] + 2 * np.pi])
+    assert steps.max() - steps.min() < 1e-6 * steps.mean()  # measured 30 nodes
+    assert _axes_ratio(sm, ecc) == pytest.approx(a / b, rel=1e-10)
+    assert abs(_axes_ratio(arc.mesh(COMM), arc) / (a / b) - 1) > 5e-3  # measured -1.0 %
+    with pytest.raises(ConfigError, match="nodes = 'even'"):
+        Ellipse((0, 0), a, b, h=h, nodes="even")
 
 
 @pytest.mark.parametrize("kind", list(CURVED))
