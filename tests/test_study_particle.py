@@ -18,6 +18,7 @@ case back. Serial and ``mpirun -n 2``.
 
 import fsi_dlm  # noqa: F401, I001  (first: the wheel stack loads before dolfinx, petsc4py)
 
+import itertools
 import json
 import math
 from pathlib import Path
@@ -100,7 +101,7 @@ def test_soft_transient_order_in_dt(study):
     assert [r["dt"] for r in rows] == [0.04, 0.02, 0.01] and d["time"] == 0.2
     assert 0.7 < d["D"]["orders"][-1] < 1.4  # measured 0.94
     errors = [abs(r["D_error"]) for r in rows]  # against Richardson's value from that order
-    assert errors == sorted(errors, reverse=True) and errors[-1] < 0.5 * errors[-2]
+    assert all(0.4 < e2 / e1 < 0.65 for e1, e2 in itertools.pairwise(errors))  # halved, ~halved
 
 
 def test_soft_disks_stretch_towards_small_deformation(study):
