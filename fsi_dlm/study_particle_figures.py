@@ -204,14 +204,18 @@ def _dt_soft(rec: dict, cases: list, outdir: Path) -> bytes:
     a.legend(fontsize=8)
     dts = np.array([r["dt"] for r in rows])
     diff = np.abs([r["D_difference"] for r in rows[1:]])
-    b.loglog(dts[1:], diff, "o-", label="|D(2 dt) - D(dt)|")
+    b.loglog(dts[1:], diff, "o-", label="|D(2 dt) - D(dt)| (at dt)")
     if d["D"]["extrapolated"] is not None:
         err = np.abs([r["D_error"] for r in rows])
         b.loglog(dts, err, "s-", label="|D(dt) - D extrapolated|")
     b.loglog(dts, diff[0] * dts / dts[1], "k--", lw=1, label="first order")
     b.loglog(dts, diff[0] * (dts / dts[1]) ** 2, "k:", lw=1, label="second order")
     orders = ", ".join(f"{p:.2f}" for p in d["D"]["orders"])
-    b.set(xlabel="dt", ylabel=f"D at t = {T:g}")
+    from matplotlib.ticker import NullFormatter
+
+    b.xaxis.set_minor_formatter(NullFormatter())
+    b.set_xticks(dts, [f"{x:g}" for x in dts])
+    b.set(xlabel="dt", ylabel=f"difference in D at t = {T:g}")
     b.set_title(f"observed orders of D(t = {T:g}): {orders}", fontsize=10)
     b.legend(fontsize=8)
     return _png(fig)
