@@ -273,7 +273,8 @@ class Ellipse(Shape):
     def _eccentric(self, build: Callable) -> Callable:
         """``build`` with a size callback: boundary nodes evenly spaced in the eccentric angle.
 
-        On the curve the size is ``c |dx/dt|`` at the eccentric angle ``t`` of the point
+        On the curve and at its end point the size is ``c |dx/dt|`` at the eccentric
+        angle ``t`` of the point
         (``x = a cos t, y = b sin t`` in the ellipse's frame), with ``c`` such that the
         mean over ``t`` is ``h``: as many boundary nodes as the even spacing gives. Inside,
         gmsh's own size (extended from the boundary) capped at ``h``.
@@ -284,7 +285,7 @@ class Ellipse(Shape):
         c = self.h / float(np.mean(np.hypot(a * np.sin(t), b * np.cos(t))))
 
         def size(dim, tag, x, y, z, lc):
-            if dim != 1:
+            if dim == 2:  # (the curve's end point, dim 0, takes the curve's size)
                 return min(lc, self.h)
             u, v = cos * (x - cx) + sin * (y - cy), -sin * (x - cx) + cos * (y - cy)
             s = math.atan2(v / b, u / a)
