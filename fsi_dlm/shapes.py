@@ -19,6 +19,10 @@ body-fitted reference (the fluid minus the shapes, fragmented so interfaces conf
   (``Mesh.RecombinationAlgorithm = 2``), which meshes with size ``2 h``, recombines and
   splits every cell into quadrilaterals of size ``h`` (new boundary nodes on the curve);
   of the combinations tried, the best worst cell. A triangle left over is refused.
+  :class:`Ellipse` ``nodes="eccentric"`` spaces the boundary nodes evenly in the
+  eccentric angle instead of arc length (a size callback on the curve): the polygon is
+  then the affine image of a regular polygon, with the ellipse's exact axes ratio of
+  the second moments.
 * :class:`MshFile` reads a user's ``.msh`` (physical curves: facet parts by name; the
   physical surface(s): the solid); its ``occ()`` adds the polygon of its boundary.
 
@@ -230,6 +234,12 @@ class Ellipse(Shape):
         angle: Of the axis ``a`` from x, in radians.
         h: Mesh size, at most the smaller semi-axis.
         name: The solid's name.
+        nodes: ``"arc"``: boundary nodes evenly spaced in arc length (gmsh's own);
+            ``"eccentric"``: evenly in the eccentric angle ``t`` of ``(a cos t, b sin t)``,
+            as many (a circle: the same mesh).
+
+    Raises:
+        ConfigError: ``nodes`` neither.
     """
 
     kind, extent = "ellipse", "smaller semi-axis"

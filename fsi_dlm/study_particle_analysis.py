@@ -10,7 +10,10 @@ references' summaries into the study's record: the stiff disk's mean rotation ra
 against the torque-free one (error, observed rate), the ellipse's period (the time its
 unwrapped angle takes to fall by ``2 pi``, and twice the time to fall by ``pi``)
 against the body-fitted orbit and Jeffery's ``2 pi (r + 1/r) / gamma``, the order in
-dt of its angle at a fixed time, the soft disks' ``D / Ca`` and angle over the second
+dt of its angle at a fixed time, the ellipses of other aspect ratios' periods from a
+quarter turn, the order in dt of a soft disk's ``D`` early in its transient (from the
+differences between halved steps, with Richardson's extrapolation), the soft disks'
+``D / Ca`` and angle over the second
 half of each run (beside the exact unbounded steady state of
 :mod:`fsi_dlm.elastic_disk_theory`), and the elongation's steady ``D`` against the
 linearised reference. Serial (rank 0).
