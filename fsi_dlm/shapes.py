@@ -19,6 +19,10 @@ body-fitted reference (the fluid minus the shapes, fragmented so interfaces conf
   (``Mesh.RecombinationAlgorithm = 2``), which meshes with size ``2 h``, recombines and
   splits every cell into quadrilaterals of size ``h`` (new boundary nodes on the curve);
   of the combinations tried, the best worst cell. A triangle left over is refused.
+  :class:`Ellipse` ``nodes="eccentric"`` spaces the boundary nodes evenly in the
+  eccentric angle instead of arc length (a size callback on the curve): the polygon is
+  then the affine image of a regular polygon, with the ellipse's exact axes ratio of
+  the second moments.
 * :class:`MshFile` reads a user's ``.msh`` (physical curves: facet parts by name; the
   physical surface(s): the solid); its ``occ()`` adds the polygon of its boundary.
 
@@ -230,12 +234,21 @@ class Ellipse(Shape):
         angle: Of the axis ``a`` from x, in radians.
         h: Mesh size, at most the smaller semi-axis.
         name: The solid's name.
+        nodes: ``"arc"``: boundary nodes evenly spaced in arc length (gmsh's own);
+            ``"eccentric"``: evenly in the eccentric angle ``t`` of ``(a cos t, b sin t)``,
+            as many (a circle: the same mesh).
+
+    Raises:
+        ConfigError: ``nodes`` neither.
     """
 
     kind, extent = "ellipse", "smaller semi-axis"
 
-    def __init__(self, center, a, b, angle=0.0, h=None, name="ellipse"):
+    def __init__(self, center, a, b, angle=0.0, h=None, name="ellipse", nodes="arc"):
         self.name = name
+        if nodes not in ("arc", "eccentric"):
+            raise ConfigError(f"{name}: nodes = {nodes!r}: must be 'arc' or 'eccentric'")
+        self.nodes = nodes
         self.center = _point(center, f"{self._label}: center")
         self.a = _number(a, f"{self._label}: a", positive=True)
         self.b = _number(b, f"{self._label}: b", positive=True)
@@ -262,7 +275,40 @@ class Ellipse(Shape):
             _check_quads(f"{self._label} (h = {self.h:g})")
 
         size = {"Mesh.MeshSizeMin": self.h, "Mesh.MeshSizeMax": self.h}
+        if self.nodes == "eccentric" and self.a != self.b:
+            size = {"Mesh.MeshSizeMin": 0.0, "Mesh.MeshSizeMax": 1e22}
+            return _mesh_on_root(comm, self._label, self._eccentric(build), QUAD_OPTIONS | size)
         return _mesh_on_root(comm, self._label, build, QUAD_OPTIONS | size)
+
+    def _eccentric(self, build: Callable) -> Callable:
+        """``build`` with a size callback: boundary nodes evenly spaced in the eccentric angle.
+
+        On the curve and at its end point the size is ``c |dx/dt|`` at the eccentric
+        angle ``t`` of the point
+        (``x = a cos t, y = b sin t`` in the ellipse's frame), with ``c`` such that the
+        mean over ``t`` is ``h``: as many boundary nodes as the even spacing gives. Inside,
+        gmsh's own size (extended from the boundary) capped at ``h``.
+        """
+        (cx, cy), a, b = self.center, self.a, self.b
+        cos, sin = math.cos(self.angle), math.sin(self.angle)
+        t = np.linspace(0.0, 2 * math.pi, 4097)[:-1]
+        c = self.h / float(np.mean(np.hypot(a * np.sin(t), b * np.cos(t))))
+
+        def size(dim, tag, x, y, z, lc):
+            if dim == 2:  # (the curve's end point, dim 0, takes the curve's size)
+                return min(lc, self.h)
+            u, v = cos * (x - cx) + sin * (y - cy), -sin * (x - cx) + cos * (y - cy)
+            s = math.atan2(v / b, u / a)
+            return c * math.hypot(a * math.sin(s), b * math.cos(s))
+
+        def wrapped() -> None:
+            gmsh.model.mesh.setSizeCallback(size)
+            try:
+                build()
+            finally:
+                gmsh.model.mesh.removeSizeCallback()
+
+        return wrapped
 
     def occ(self) -> int:  # noqa: D102
         occ, (cx, cy), a, b, angle = gmsh.model.occ, self.center, self.a, self.b, self.angle

@@ -12,7 +12,10 @@ whole boundary, so the pressure is fixed by its zero mean. One particle at
 the origin, a disk of radius ``--radius`` or an ellipse of semi-major axis
 ``--radius`` and aspect ratio ``--aspect`` (semi-major over semi-minor),
 its major axis at ``--angle`` from the x axis, meshed by gmsh with
-quadrilaterals of size ``--solid-h`` (default: 1.5 fluid cells). It is free:
+quadrilaterals of size ``--solid-h`` (default: 1.5 fluid cells), an ellipse's
+boundary nodes evenly spaced in its eccentric angle (``--solid-nodes``: the
+polygon has the ellipse's exact second-moment axes ratio; ``arc``: evenly in arc
+length, a blunter polygon; docs/particles.md, *Other aspect ratios*). It is free:
 no node is pinned, the multipliers carry its rigid motion. Capillary number
 ``Ca = eta gamma / mu``, ``mu = E / 3``.
 """
@@ -39,6 +42,14 @@ PARAMETERS = [
     Param("aspect", 2.0, "ellipse: semi-major over semi-minor axis (>= 1)"),
     Param("angle", 0.0, "initial angle of the major axis from the x axis (radians)", kind="float"),
     Param("solid_h", None, "solid mesh size (default 1.5 fluid cells)"),
+    Param(
+        "solid_nodes",
+        "eccentric",
+        "ellipse: its boundary nodes evenly spaced in the eccentric angle (the affine image "
+        "of a regular polygon: the exact second moments' aspect) or in arc length",
+        kind="choice",
+        choices=("eccentric", "arc"),
+    ),
     Param("E", 3.0e3, "Young's modulus (mu = E/3; Ca = eta gamma / mu)"),
     Param("eta", 1.0, "fluid viscosity"),
     Param(
@@ -64,7 +75,8 @@ def shape(p):
     h = p.solid_h if p.solid_h is not None else 1.5 * fluid_cell(p)
     if p.shape == "disk":
         return shapes.Disk((0.0, 0.0), p.radius, h, name="particle")
-    return shapes.Ellipse((0.0, 0.0), p.radius, p.radius / p.aspect, p.angle, h, name="particle")
+    a, b = p.radius, p.radius / p.aspect
+    return shapes.Ellipse((0.0, 0.0), a, b, p.angle, h, name="particle", nodes=p.solid_nodes)
 
 
 def validate(p) -> None:
