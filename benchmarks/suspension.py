@@ -15,7 +15,20 @@ both also in process time (the slowest process), which the other sessions of
 a shared machine disturb less than the wall time.
 
     .venv/bin/python benchmarks/suspension.py [--fluid 128x128] [--steps 10] \\
-        [--sliding-pairing mortar]
+        [--sliding-pairing mortar] [--frozen-shift] [--green-cost]
+
+Two diagnostics of the route "a shift-independent factorisation, the sliding
+constraint by multipliers" (benchmarks/README.md): ``--frozen-shift`` holds
+the sliding pairing at its shift at t = 0 (not the physics: the top is paired
+with the wrong bottom points; the particles move as before), so that no step
+refactorises for the shift: what is left is the particles' share, the best
+case of any shift-independent factorisation. ``--green-cost`` times, after
+the run, MUMPS' entries of the inverse of the last system (a fresh
+factorisation, :func:`fsi_dlm.schur._get_inverse_function`) on the velocity
+dofs of the bottom row and of the highest unknown row (a stand-in for the top
+and bottom dofs of a shift-independent system), which the multipliers' Schur
+complement would need after every factorisation, and the same by batched
+solves (128 unit columns at a time). Serial only.
 
 Writes ``benchmarks/suspension_results.json`` (``--output`` to change; one
 record per fluid mesh and pairing, replaced when run again). Runs with one
@@ -46,8 +59,8 @@ from fsi_dlm.timing import Timings
 HERE = Path(__file__).resolve().parent
 
 
-def run(fluid: str, steps: int, pairing: str) -> dict:
-    """One case: the step times, the solver's counts and the floor."""
+def run(fluid: str, steps: int, pairing: str, frozen: bool = False, green: bool = False) -> dict:
+    """One case: the step times, the solver's counts and the floor (and the diagnostics)."""
     comm = MPI.COMM_WORLD
     cells = tuple(int(v) for v in fluid.split("x"))
     p = Parameters(
@@ -63,6 +76,9 @@ def run(fluid: str, steps: int, pairing: str) -> dict:
     ).validate()
     timings = Timings()
     s = DLMSolver(p, comm, timings=timings)
+    if frozen:  # the pairing stays at its shift at t = 0 (a diagnostic, not the physics)
+        pf = s.fluid.periodic
+        pf.shift_at = lambda t, at=pf.shift_at: at(0.0)
     marks, cpu = [], []
     t0, c0 = time.perf_counter(), time.process_time()
 
@@ -101,8 +117,76 @@ def run(fluid: str, steps: int, pairing: str) -> dict:
         "timings": timings.as_dict(),
         "load_average": os.getloadavg()[0],
     }
+    if frozen:
+        rec["frozen_shift"] = True
+    if green:
+        rec["green"] = green_cost(s)
     s.close()
     return rec
+
+
+def green_cost(s: DLMSolver) -> dict:
+    """Seconds for the entries of the inverse of the system on the bottom and top rows' dofs.
+
+    The rows: the velocity unknowns on the bottom side and on the highest row of
+    unknowns (the top side's nodes are slaves of the pairing here). A fresh
+    factorisation of the last system; then MUMPS' entries of the inverse (all
+    pairs of those dofs) and the same columns by batched dense solves.
+    """
+    from petsc4py import PETSc
+
+    from fsi_dlm import schur
+    from fsi_dlm.linear_system import SOLVER_OPTIONS, scoped_options
+
+    if s.comm.size != 1:
+        raise SystemExit("--green-cost: serial only")
+    lin, pm = s.linear, s.fluid.periodic.pmap
+    bs = s.V.dofmap.index_map_bs
+    y = s.V.tabulate_dof_coordinates()[pm.master_dofs // bs, 1]
+    tol = 1e-9 * max(np.ptp(y), 1.0)
+    rows = np.flatnonzero((np.abs(y - y.min()) < tol) | (np.abs(y - y.max()) < tol))
+    dofs = np.sort(lin.layout.flat_index(0, rows.astype(np.int64)))
+    A = lin.assembled()
+    ksp = PETSc.KSP().create(s.comm)
+    prefix = "fsi_dlm_green_"
+    ksp.setOptionsPrefix(prefix)
+    with scoped_options(prefix, SOLVER_OPTIONS["lu"]):
+        ksp.setFromOptions()
+        ksp.setOperators(A)
+        t0 = time.perf_counter()
+        ksp.setUp()
+        fact = time.perf_counter() - t0
+    F = ksp.getPC().getFactorMatrix()
+    n = A.getSize()[0]
+    t0 = time.perf_counter()
+    for j0 in range(0, dofs.size, 128):
+        cols = dofs[j0 : j0 + 128]
+        B = PETSc.Mat().createDense((n, cols.size), comm=PETSc.COMM_SELF)
+        B.setUp()
+        B.getDenseArray()[:] = 0.0
+        B.getDenseArray()[cols, np.arange(cols.size)] = 1.0
+        B.assemble()
+        X = PETSc.Mat().createDense((n, cols.size), comm=PETSc.COMM_SELF)
+        X.setUp()
+        X.assemble()
+        F.matSolve(B, X)
+        B.destroy()
+        X.destroy()
+    solves = time.perf_counter() - t0
+    fn = schur._get_inverse_function()
+    entries = None
+    if fn is not None:
+        t0 = time.perf_counter()
+        ok = schur.FluidSchur._entries_from(None, fn, F, dofs, dofs) is not None
+        entries = time.perf_counter() - t0 if ok else None
+    ksp.destroy()
+    A.destroy()
+    return {
+        "dofs": int(dofs.size),
+        "factorisation_s": fact,
+        "inverse_entries_s": entries,
+        "batched_solves_s": solves,
+    }
 
 
 def main() -> None:
@@ -111,14 +195,19 @@ def main() -> None:
     parser.add_argument("--fluid", default="128x128")
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--sliding-pairing", default="mortar", choices=("mortar", "nodal"))
+    parser.add_argument("--frozen-shift", action="store_true", help="diagnostic (see above)")
+    parser.add_argument("--green-cost", action="store_true", help="diagnostic (see above)")
     parser.add_argument("--output", type=Path, default=HERE / "suspension_results.json")
     args = parser.parse_args()
-    rec = run(args.fluid, args.steps, args.sliding_pairing)
+    rec = run(args.fluid, args.steps, args.sliding_pairing, args.frozen_shift, args.green_cost)
     if MPI.COMM_WORLD.rank != 0:
         return
     old = json.loads(args.output.read_text()) if args.output.exists() else []
-    key = (rec["fluid"], rec["sliding_pairing"], rec["processes"])
-    old = [r for r in old if (r["fluid"], r["sliding_pairing"], r.get("processes", 1)) != key]
+
+    def key(r: dict) -> tuple:
+        return (r["fluid"], r["sliding_pairing"], r.get("processes", 1), r.get("frozen_shift"))
+
+    old = [r for r in old if key(r) != key(rec)]
     args.output.write_text(json.dumps([*old, rec], indent=1) + "\n")
     print(json.dumps({k: v for k, v in rec.items() if k != "timings"}, indent=1))
     print(json.dumps(rec["timings"]))
