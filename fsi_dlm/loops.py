@@ -23,6 +23,8 @@ import logging
 import math
 import time
 
+from mpi4py import MPI
+
 import numpy as np
 
 from fsi_dlm.solver import Result
@@ -96,6 +98,39 @@ def advance(solver, steady: bool) -> float:
     return float(norms[0] if len(norms) == 1 else np.linalg.norm(norms))
 
 
+def _state_functions(solver) -> list:
+    """The functions of a pseudo-time state: fluid, solids, polymer."""
+    out = [solver.v, solver.p]
+    for s in solver.solids:
+        out += [s.u, s.ps, s.du, s.dps, s.lam]
+    polymer = getattr(solver, "polymer", None)
+    if polymer is not None:
+        out += [polymer.tau, polymer.G]
+    return out
+
+
+def _snapshot(solver) -> list[np.ndarray] | None:
+    """Copies of the state's arrays if they are all finite (on every process), else None."""
+    arrays = [f.x.array.copy() for f in _state_functions(solver)]
+    finite = all(bool(np.isfinite(a).all()) for a in arrays)
+    return arrays if solver.comm.allreduce(finite, op=MPI.LAND) else None
+
+
+def _restore(solver, last_good) -> int | None:
+    """Put back the state of ``last_good = (step, arrays)``; the step (None: nothing kept).
+
+    After a divergence the written fields are then those of the last step that did not
+    diverge (``solver.fields_step``), not the diverged ones.
+    """
+    if last_good is None or last_good[1] is None:
+        return None
+    step, arrays = last_good
+    for f, a in zip(_state_functions(solver), arrays, strict=True):
+        f.x.array[:] = a
+    solver.fields_step = step
+    return step
+
+
 def pseudo_time(solver, on_step=None, state: dict | None = None) -> Result:
     """Pseudo-time stepping (or the steady passes) to convergence: the paper's loop.
 
@@ -117,6 +152,8 @@ def pseudo_time(solver, on_step=None, state: dict | None = None) -> Result:
     ref_norm = state.get("ref_norm") if state else None
     step = int(state["step"]) if state else 0
     solver.ref_norm = ref_norm
+    polymer = getattr(solver, "polymer", None)  # Oldroyd-B: its records name the pass
+    last_good = None  # the state of the last pass that did not diverge: (step, arrays)
     while step < p.max_steps:
         t0 = time.perf_counter()
         solver.update_coupling()
@@ -124,6 +161,8 @@ def pseudo_time(solver, on_step=None, state: dict | None = None) -> Result:
         ratio = 0.0  # of the last two changes, for the initial guess
         if len(tcs) >= 2 and tcs[-2] > 0:
             ratio = float(np.clip(tcs[-1] / tcs[-2], 0.0, 1.0))
+        if polymer is not None:
+            polymer.set_when(**{"pass" if steady else "step": step + 1})
         solver.solve(steady, guess_ratio=ratio)
         change = advance(solver, steady)
         if ref_norm is None:
@@ -146,9 +185,17 @@ def pseudo_time(solver, on_step=None, state: dict | None = None) -> Result:
         if tc <= p.tol:
             return Result(True, step, tcs)
         if not np.isfinite(tc) or tc > 1e6:
+            kept = _restore(solver, last_good)
+            what = "pass" if steady else "step"
             return Result(
-                False, step, tcs, f"diverged at step {step} (t_c = {tc:.3e}); use a smaller dt"
+                False,
+                step,
+                tcs,
+                f"diverged at {what} {step} (t_c = {tc:.3e})"
+                + ("" if steady else "; use a smaller dt")
+                + (f" (the fields kept are those of {what} {kept})" if kept is not None else ""),
             )
+        last_good = (step, _snapshot(solver))
     return Result(
         False,
         step,
@@ -206,6 +253,7 @@ def physical_time(solver, on_step=None, state: dict | None = None, stop=None) ->
             try:
                 if polymer is not None:
                     polymer.set_dt(dt)
+                    polymer.set_when(t=round(t + dt, 12))
                 solver.solve(False)
                 break
             except SolverError as e:

@@ -195,6 +195,16 @@ class _Fields:
         for name in ("pressure", "shear_rate"):
             f[name] = fem.Function(self.P1, name=name)
             f[name + "_cell"] = fem.Function(self.DG0, name=name + "_cell")
+        self.polymer = getattr(solver, "polymer", None)  # Oldroyd-B: tau and c too
+        if self.polymer is not None:
+            T = fem.functionspace(fm, ("Lagrange", 1, (2, 2)))
+            if not np.array_equal(T.dofmap.list, self.polymer.T.dofmap.list):  # pragma: no cover
+                raise RuntimeError(
+                    "the full and symmetric Q1 tensor spaces number nodes differently"
+                )
+            f["polymer_stress"] = fem.Function(T, name="polymer_stress")
+            for name in ("conformation_trace", "conformation_min_eigenvalue"):
+                f[name] = fem.Function(self.P1, name=name)
         self.fluid = f
         self.fluid_dg1 = {
             name: fem.Function(self.DG1, name=name) for name in ("pressure", "shear_rate")
@@ -223,8 +233,27 @@ class _Fields:
         f["shear_rate_cell"].x.array[self.DG0.dofmap.list[:, 0]] = gamma[:, nq]
         for name in ("pressure", "shear_rate"):
             _vertex_average(dg1[name], f[name], self._count)
+        if self.polymer is not None:
+            self._polymer_fields()
         for b in self.solids:
             b.update()
+
+    def _polymer_fields(self) -> None:
+        """``tau`` as a full tensor, ``tr c`` and the least eigenvalue of ``c`` at the nodes.
+
+        ``c = I + (lambda / eta_p) tau`` (:mod:`fsi_dlm.conformation`); ``tau`` is
+        symmetric Q1 (components ``xx, xy, yy``) on the same nodes as the Q1 output.
+        """
+        from fsi_dlm.conformation import min_eigenvalues
+
+        poly, f = self.polymer, self.fluid
+        t = poly.tau.x.array.reshape(-1, 3)
+        f["polymer_stress"].x.array.reshape(-1, 4)[:] = t[:, [0, 1, 1, 2]]
+        eta_p, lam = _value(poly.eta_p), _value(poly.lam)
+        s = lam / eta_p if eta_p > 0.0 else 0.0
+        a, b, d = 1.0 + s * t[:, 0], s * t[:, 1], 1.0 + s * t[:, 2]
+        f["conformation_trace"].x.array[:] = a + d
+        f["conformation_min_eigenvalue"].x.array[:] = min_eigenvalues(a, b, d)
 
     def fluid_functions(self) -> list[fem.Function]:
         """The fluid fields XDMF carries, in writing order."""
@@ -466,7 +495,12 @@ def write_fields(solver, outdir: Path, t: float = 0.0, scale: float = 1.0) -> li
       (vector Q1: the Q2 velocity at the vertices), ``pressure`` and
       ``shear_rate`` (Q1 vertex averages of the cell-wise DPC1 pressure and of
       ``sqrt(2 D(v):D(v))``), ``pressure_cell`` and ``shear_rate_cell`` (DG0,
-      values at the cell midpoints).
+      values at the cell midpoints). With an Oldroyd-B fluid (``solver.polymer``)
+      also ``polymer_stress`` (the Q1 polymer stress ``tau``, a tensor: XDMF
+      pads it to 3x3), ``conformation_trace`` (``tr c``) and
+      ``conformation_min_eigenvalue`` (the least eigenvalue of
+      ``c = I + (lambda / eta_p) tau``, Q1; ``<= 0`` where ``c`` is not positive
+      definite).
     * ``fluid_q2.bp`` (VTX/ADIOS2, when dolfinx has ADIOS2): the full Q2
       ``velocity``; ``fluid_dg1.bp``: ``pressure`` and ``shear_rate`` as exact
       DG1 (discontinuous Q1) fields.

@@ -38,6 +38,7 @@ fluid at rest); such a run cannot be resumed from a checkpoint (exit 2).
 
 import math
 
+from mpi4py import MPI
 from petsc4py import PETSc
 
 import numpy as np
@@ -47,6 +48,7 @@ import dolfinx.fem.petsc
 import ufl
 from dolfinx import default_scalar_type, fem
 from fsi_dlm.config import ConfigError
+from fsi_dlm.conformation import ConformationMonitor
 from fsi_dlm.forms.polymer import gradient_projection, polymer_load, polymer_stress
 from fsi_dlm.problem import Param
 
@@ -149,7 +151,7 @@ def attach(solver, params) -> "PolymerStress | None":
         return None
     eta = float(solver.eta.value)
     transient = params.t_end is not None
-    return PolymerStress(
+    poly = PolymerStress(
         solver.v,
         solver.bcs_f,
         (1.0 - params.beta) * eta,
@@ -157,6 +159,8 @@ def attach(solver, params) -> "PolymerStress | None":
         relaxation=1.0 if transient else under_relaxation(params.wi),
         transient=transient,
     )
+    poly.wi = float(params.wi)
+    return poly
 
 
 #: Above this Weissenberg number the staggered update of ``tau`` is under-relaxed.
@@ -230,6 +234,15 @@ class PolymerStress:
         self.eta_p = fem.Constant(msh, default_scalar_type(eta_p))
         self.lam = fem.Constant(msh, default_scalar_type(lam))
         self.updates = 0
+        #: ``|tau_new - tau_old| / |tau_new|`` of each update (the first: from zero).
+        self.changes: list[float] = []
+        #: The Weissenberg number of the run (for the records; set by :func:`attach`).
+        self.wi: float | None = None
+        #: The step of the next updates, for the conformation check's records (set by
+        #: the loops: ``{"pass": k}``, ``{"step": k}`` or ``{"t": t}``; with ``Wi``).
+        self.when: dict = {}
+        #: Positive-definiteness of ``c = I + (lambda / eta_p) tau`` after each update.
+        self.monitor = ConformationMonitor(self.comm, "DLM/FD polymer")
         h = fem.Function(fem.functionspace(msh, ("DG", 0)), name="h")
         tdim = msh.topology.dim
         h.x.array[:] = msh.h(tdim, np.arange(h.x.array.size, dtype=np.int32))
@@ -278,12 +291,30 @@ class PolymerStress:
         self._AT.assemble()
         self._kspT.setOperators(self._AT)
         self._rhs(self._bT, self._LT)
-        old = self.tau.x.array.copy() if self.updates and self.relaxation != 1.0 else None
+        old = self.tau.x.array.copy()
         self._kspT.solve(self._bT, self.tau.x.petsc_vec)
         self.tau.x.scatter_forward()
-        if old is not None:  # under-relaxed (ghosts too: the same on every process)
+        if self.updates and self.relaxation != 1.0:  # under-relaxed (ghosts too: same everywhere)
             self.tau.x.array[:] = old + self.relaxation * (self.tau.x.array - old)
+        self.changes.append(self._change(old))
         self.updates += 1
+        self.monitor.check(self.tau, float(self.lam.value), float(self.eta_p.value), self.when)
+
+    def _change(self, old) -> float:
+        """``|tau - old| / |tau|`` over the owned DOFs (0 for a zero stress)."""
+        n = self.T.dofmap.index_map.size_local * self.T.dofmap.index_map_bs
+        new = self.tau.x.array[:n]
+        d2 = self.comm.allreduce(float(np.sum((new - old[:n]) ** 2)), op=MPI.SUM)
+        t2 = self.comm.allreduce(float(np.sum(new**2)), op=MPI.SUM)
+        return math.sqrt(d2 / t2) if t2 > 0.0 else math.sqrt(d2)
+
+    def set_when(self, **when) -> None:
+        """The step of the next updates (``pass``, ``step`` or ``t``; ``Wi`` added): records."""
+        self.when = when | ({"Wi": self.wi} if self.wi is not None else {})
+
+    def record(self) -> dict:
+        """``summary.json``'s ``conformation`` (:meth:`ConformationMonitor.as_dict`)."""
+        return self.monitor.as_dict()
 
     def begin_step(self) -> None:
         """Physical time: the current ``tau`` becomes ``tau_old``, the start of the next step."""

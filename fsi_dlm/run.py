@@ -575,7 +575,31 @@ def make_summary(solver: DLMSolver, result: Result, timings: Timings) -> dict[st
         "force_on_bar": solids[0]["force"] if solids else None,
         "left_side": profile,
         "solids": solids,
+        "residual_history": [float(t) for t in result.tc[-HISTORY:]],
+        "fields_step": getattr(solver, "fields_step", None),
+        **polymer_summary(solver),
         "versions": {"fsi_dlm": __version__, "dolfinx": dolfinx.__version__},
+    }
+
+
+#: The last this many pass (step) changes t_c in ``summary.json``'s ``residual_history``.
+HISTORY = 10
+
+
+def polymer_summary(solver: DLMSolver) -> dict[str, Any]:
+    """An Oldroyd-B run's records: ``conformation`` and ``polymer_change_history`` (else none).
+
+    ``conformation``: the least eigenvalue of ``c = I + (lambda / eta_p) tau`` over the
+    run, where and when, and the steps where it was not positive definite
+    (:class:`fsi_dlm.conformation.ConformationMonitor`); ``polymer_change_history``: the
+    last :data:`HISTORY` relative changes of ``tau`` between updates.
+    """
+    poly = getattr(solver, "polymer", None)
+    if poly is None:
+        return {}
+    return {
+        "conformation": poly.record(),
+        "polymer_change_history": [float(c) for c in poly.changes[-HISTORY:]],
     }
 
 
@@ -653,5 +677,19 @@ def main(args: argparse.Namespace) -> int:
         )
         return 0
     if comm.rank == 0:  # the other ranks log errors too; this one is collective knowledge
-        logger.error("not converged: %s (state so far kept in %s)", summary["reason"], outdir)
+        history = ", ".join(f"{t:.3e}" for t in summary["residual_history"])
+        model = ""
+        if "conformation" in summary:
+            changes = ", ".join(f"{t:.3e}" for t in summary["polymer_change_history"])
+            model = f"Oldroyd-B at Wi = {params.wi:g}; "
+            history += f"; tau change of the last updates: {changes}"
+        kept = summary["fields_step"]
+        logger.error(
+            "not converged: %s; %slast t_c: %s (state %sin %s)",
+            summary["reason"],
+            model,
+            history,
+            f"of step {kept} " if kept is not None else "so far ",
+            outdir,
+        )
     return 3

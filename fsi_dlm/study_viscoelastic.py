@@ -18,14 +18,19 @@ Two groups of cases (``--parts``), each a :func:`fsi_dlm.run.run_case` folder
 ``bar``       the paper's bar (``channel-bar``, default meshes) in an Oldroyd-B
               channel flow (beta = 0.59, ``Wi = lambda U / H`` with U the empty
               channel's mean velocity): top-left displacement ``|u|`` and the force
-              on the bar against Wi for the four sets.
+              on the bar against Wi for the four sets;
+``particle``  a soft disk (``shear-particle``, radius 0.1, neo-Hookean, Ca = 0.1,
+              box 2x1, beta = 0.59) in Oldroyd-B simple shear, physical time: its
+              steady deformation D / Ca and angle theta against ``Wi = lambda gamma``,
+              and the Newtonian run at the same mesh (which Wi = 0 must equal).
 
 A case the staggered coupling does not converge (it diverges beyond some Wi) is a
 result: its reason is recorded, its values are left out of the tables. ``--quick``
 runs tiny versions (coarse meshes, Wi 0 and 0.2) in well under a minute, for a test.
 Writes ``DIR/viscoelastic.json`` (every number) and, into ``--figures`` (default
 ``DIR``), ``viscoelastic_cylinder.csv``, ``viscoelastic_bar.csv`` and the figures
-``viscoelastic_cylinder.png``, ``viscoelastic_bar.png``.
+``viscoelastic_cylinder.png``, ``viscoelastic_bar.png`` (and with ``particle``
+``viscoelastic_particle.csv``, ``viscoelastic_particle.png``).
 """
 
 import argparse
@@ -38,18 +43,23 @@ from typing import Any
 
 from mpi4py import MPI
 
+import numpy as np
+
 from fsi_dlm.config import ConfigError, Parameters
 from fsi_dlm.io import atomic_write_bytes, csv_bytes, read_json
 from fsi_dlm.run import Interrupted, run_case, setup_logging
 from fsi_dlm.study_particle import _plain, _reference, parse_parts
+from fsi_dlm.study_particle_analysis import _window, history
 
 __all__ = ["PARTS", "SIZES", "Case", "main", "plan", "run_viscoelastic_study"]
 
 logger = logging.getLogger(__name__)
 
 #: The groups of cases (``--parts``).
-PARTS = ("cylinder", "bar")
+PARTS = ("cylinder", "bar", "particle")
 SETS4 = ("D_V", "D_SV", "B_V", "B_SV")
+#: Capillary number of the soft particle (``E = 3 / Ca`` with ``eta = gamma = 1``).
+PARTICLE_CA = 0.1
 
 #: Sizes of the study (``--quick``: tiny cases for a test).
 SIZES: dict[bool, dict[str, Any]] = {
@@ -60,6 +70,8 @@ SIZES: dict[bool, dict[str, Any]] = {
         "reference": [],  # its default mesh, h = 0.04 R
         "bar_wi": (0.0, 0.1, 0.2, 0.3, 0.4, 0.5),
         "bar": {},  # the paper's F(50x50) / S(5x25)
+        "particle_wi": (0.0, 0.1, 0.2, 0.4),
+        "particle": {"fluid": "64x32", "t_end": 6.0},
     },
     True: {
         "cylinder_wi": (0.0, 0.2),
@@ -68,6 +80,8 @@ SIZES: dict[bool, dict[str, Any]] = {
         "reference": ["--h", "0.2", "--inlet-length", "4", "--outlet-length", "4"],
         "bar_wi": (0.0, 0.2),
         "bar": {"fluid": "10x10", "solid": "2x10"},
+        "particle_wi": (0.0, 0.2),
+        "particle": {"fluid": "32x16", "t_end": 0.1},
     },
 }
 
@@ -113,6 +127,12 @@ def plan(quick: bool = False, parts: list[str] | None = None) -> tuple[list[Case
                 values = {"problem": "channel-bar", "set": st, "steady": True, "wi": wi}
                 values |= {"fluid_model": "oldroyd-b", "beta": 0.59} | z["bar"]
                 cases.append(Case(f"bar-{st}-{_wi_id(wi)}", "bar", values))
+    if "particle" in parts:
+        base = {"problem": "shear-particle", "E": 3.0 / PARTICLE_CA} | z["particle"]
+        cases.append(Case("particle-newtonian", "particle", base | {"fluid_model": "newtonian"}))
+        for wi in z["particle_wi"]:
+            values = base | {"fluid_model": "oldroyd-b", "wi": wi, "beta": 0.59}
+            cases.append(Case(f"particle-{_wi_id(wi)}", "particle", values))
     return cases, ref
 
 
@@ -128,11 +148,13 @@ def _run_or_load(case: Case, folder: Path, comm: MPI.Comm) -> dict[str, Any]:
 
 def _row(case: Case, s: dict[str, Any]) -> dict[str, Any]:
     """What the tables need from a case's summary."""
-    row = {"id": case.id, "set": case.values["set"], "Wi": case.values["wi"]}
+    row = {"id": case.id, "set": case.values.get("set"), "Wi": case.values.get("wi", 0.0)}
     row["converged"] = bool(s["converged"])
     row["reason"] = None if s["converged"] else s.get("reason")
     row["passes"] = s.get("steps")
     ok = row["converged"]
+    if case.part == "particle":
+        return row | _particle_row(case, s)
     if case.part == "cylinder":
         row["K"] = s["drag_K"] if ok else None
     else:
@@ -140,6 +162,33 @@ def _row(case: Case, s: dict[str, Any]) -> dict[str, Any]:
         row["top_left_u"] = math.hypot(top["ux"], top["uy"]) if ok else None
         row["Fx"], row["Fy"] = s["force_on_bar"] if ok else (None, None)
     return row
+
+
+def _particle_row(case: Case, s: dict[str, Any]) -> dict[str, Any]:
+    """The soft particle's D / Ca and angle: histories, and the means over the second half."""
+    h = history(s)
+    t_end = float(case.values["t_end"])
+    h["DCa"] = h["D"] / PARTICLE_CA
+    h["deg"] = np.degrees(np.remainder(h["theta"] + 0.5 * math.pi, math.pi) - 0.5 * math.pi)
+    d, th = _window(h, "DCa", t_end / 2, t_end), _window(h, "deg", t_end / 2, t_end)
+    lam = s["parameters"].get("wi", 0.0) / s["parameters"].get("shear_rate", 1.0)
+    return {
+        "model": case.values["fluid_model"],
+        "Ca": PARTICLE_CA,
+        "fluid": case.values["fluid"],
+        "relaxation_time": lam,
+        "window": [t_end / 2, t_end],
+        "D_over_Ca": d["mean"],
+        "D_over_Ca_min": d["min"],
+        "D_over_Ca_max": d["max"],
+        "D_over_Ca_last": float(h["DCa"][-1]),
+        "theta_deg": th["mean"],
+        "theta_deg_min": th["min"],
+        "theta_deg_max": th["max"],
+        "theta_deg_last": float(h["deg"][-1]),
+        "omega": _window(h, "omega", t_end / 2, t_end)["mean"],
+        "history": {k: [float(x) for x in h[k]] for k in ("t", "DCa", "deg")},
+    }
 
 
 def run_viscoelastic_study(
@@ -180,6 +229,7 @@ def run_viscoelastic_study(
             ok = r["K"] is not None and r["K_ref"] is not None
             r["error"] = r["K"] / r["K_ref"] - 1 if ok else None
     record["bar"] = [r for r in rows if r["id"].startswith("bar-")]
+    record["particle"] = [r for r in rows if r["id"].startswith("particle-")]
     record["not_converged"] = [r["id"] for r in rows if not r["converged"]]
     if comm.rank == 0:
         outdir.mkdir(parents=True, exist_ok=True)
@@ -193,6 +243,13 @@ def run_viscoelastic_study(
         if record["bar"]:
             cols = ["set", "Wi", "top_left_u", "Fx", "Fy", "passes", "converged"]
             atomic_write_bytes(figures / "viscoelastic_bar.csv", csv_bytes(record["bar"], cols))
+        if record["particle"]:
+            cols = ["model", "Wi", "relaxation_time", "Ca", "fluid", "D_over_Ca"]
+            cols += ["D_over_Ca_min", "D_over_Ca_max", "D_over_Ca_last", "theta_deg"]
+            cols += ["theta_deg_min", "theta_deg_max", "theta_deg_last", "omega", "converged"]
+            atomic_write_bytes(
+                figures / "viscoelastic_particle.csv", csv_bytes(record["particle"], cols)
+            )
         if draw:
             _figures(record, figures)
     comm.Barrier()
@@ -247,6 +304,48 @@ def _figures(record: dict[str, Any], folder: Path) -> None:
         fig.tight_layout()
         fig.savefig(folder / "viscoelastic_bar.png", dpi=110)
         plt.close(fig)
+    if record["particle"]:
+        _particle_figure(record["particle"], folder, plt)
+
+
+def _particle_figure(rows: list[dict[str, Any]], folder: Path, plt) -> None:
+    """``viscoelastic_particle.png``: D / Ca and theta in time, and their steady values."""
+    fig, axes = plt.subplots(2, 2, figsize=(10, 6.4))
+    (dt_ax, dw_ax), (tt_ax, tw_ax) = axes
+    for r in rows:
+        if not r["converged"]:
+            continue
+        newtonian = r["model"] == "newtonian"
+        label = "Newtonian" if newtonian else f"Wi = {r['Wi']:g}"
+        style = {"color": "k", "ls": ":"} if newtonian else {}
+        h = r["history"]
+        dt_ax.plot(h["t"], h["DCa"], label=label, **style)
+        tt_ax.plot(h["t"], h["deg"], label=label, **style)
+    pts = [r for r in rows if r["converged"] and r["model"] != "newtonian"]
+    wi = [r["Wi"] for r in pts]
+    for ax, key in ((dw_ax, "D_over_Ca"), (tw_ax, "theta_deg")):
+        lo = [r[key] - r[key + "_min"] for r in pts]
+        hi = [r[key + "_max"] - r[key] for r in pts]
+        ax.errorbar(wi, [r[key] for r in pts], yerr=[lo, hi], fmt="o-", mfc="none", capsize=3)
+        for r in rows:
+            if r["model"] == "newtonian" and r["converged"]:
+                ax.axhline(r[key], color="k", ls=":", lw=0.8, label="Newtonian")
+        ax.set_xlabel("Wi = lambda gamma")
+        ax.legend(fontsize=8)
+    dt_ax.set_ylabel("D / Ca")
+    tt_ax.set_ylabel("theta (degrees)")
+    tt_ax.set_xlabel("t gamma")
+    dw_ax.set_ylabel("steady D / Ca (second half; bars: min..max)")
+    tw_ax.set_ylabel("steady theta (degrees)")
+    dt_ax.legend(fontsize=8)
+    for ax in axes.ravel():
+        ax.grid(alpha=0.3)
+    fig.suptitle(
+        f"Soft disk in Oldroyd-B shear (Ca = {rows[0]['Ca']:g}, beta 0.59, F({rows[0]['fluid']}))"
+    )
+    fig.tight_layout()
+    fig.savefig(folder / "viscoelastic_particle.png", dpi=110)
+    plt.close(fig)
 
 
 # -- command line ----------------------------------------------------------------------
