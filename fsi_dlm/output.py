@@ -197,7 +197,7 @@ class _Fields:
             f[name + "_cell"] = fem.Function(self.DG0, name=name + "_cell")
         self.polymer = getattr(solver, "polymer", None)  # Oldroyd-B: tau and c too
         if self.polymer is not None:
-            T = fem.functionspace(fm, ("Lagrange", 1, (2, 2)))
+            T = fem.functionspace(fm, ("Lagrange", 1, (3, 3)))  # what ParaView reads as a tensor
             if not np.array_equal(T.dofmap.list, self.polymer.T.dofmap.list):  # pragma: no cover
                 raise RuntimeError(
                     "the full and symmetric Q1 tensor spaces number nodes differently"
@@ -239,7 +239,7 @@ class _Fields:
             b.update()
 
     def _polymer_fields(self) -> None:
-        """``tau`` as a full tensor, ``tr c`` and the least eigenvalue of ``c`` at the nodes.
+        """``tau`` as a 3x3 tensor, ``tr c`` and the least eigenvalue of ``c`` at the nodes.
 
         ``c = I + (lambda / eta_p) tau`` (:mod:`fsi_dlm.conformation`); ``tau`` is
         symmetric Q1 (components ``xx, xy, yy``) on the same nodes as the Q1 output.
@@ -248,7 +248,7 @@ class _Fields:
 
         poly, f = self.polymer, self.fluid
         t = poly.tau.x.array.reshape(-1, 3)
-        f["polymer_stress"].x.array.reshape(-1, 4)[:] = t[:, [0, 1, 1, 2]]
+        f["polymer_stress"].x.array.reshape(-1, 9)[:, [0, 1, 3, 4]] = t[:, [0, 1, 1, 2]]
         eta_p, lam = _value(poly.eta_p), _value(poly.lam)
         s = lam / eta_p if eta_p > 0.0 else 0.0
         a, b, d = 1.0 + s * t[:, 0], s * t[:, 1], 1.0 + s * t[:, 2]
@@ -496,9 +496,9 @@ def write_fields(solver, outdir: Path, t: float = 0.0, scale: float = 1.0) -> li
       ``shear_rate`` (Q1 vertex averages of the cell-wise DPC1 pressure and of
       ``sqrt(2 D(v):D(v))``), ``pressure_cell`` and ``shear_rate_cell`` (DG0,
       values at the cell midpoints). With an Oldroyd-B fluid (``solver.polymer``)
-      also ``polymer_stress`` (the Q1 polymer stress ``tau``, a tensor: XDMF
-      pads it to 3x3), ``conformation_trace`` (``tr c``) and
-      ``conformation_min_eigenvalue`` (the least eigenvalue of
+      also ``polymer_stress`` (the Q1 polymer stress ``tau``, as the 3x3 tensor
+      ``[[xx, xy, 0], [xy, yy, 0], [0, 0, 0]]`` that ParaView reads),
+      ``conformation_trace`` (``tr c``) and ``conformation_min_eigenvalue`` (the least eigenvalue of
       ``c = I + (lambda / eta_p) tau``, Q1; ``<= 0`` where ``c`` is not positive
       definite).
     * ``fluid_q2.bp`` (VTX/ADIOS2, when dolfinx has ADIOS2): the full Q2

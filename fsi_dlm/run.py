@@ -689,7 +689,7 @@ def main(args: argparse.Namespace) -> int:
             summary["reason"],
             model,
             history,
-            f"of step {kept} " if kept is not None else "so far ",
+            f"of {'pass' if params.steady else 'step'} {kept} " if kept is not None else "so far ",
             outdir,
         )
     return 3

@@ -37,6 +37,7 @@ boundary integral of ``sigma n`` returned next to it as a check.
 import contextlib
 import dataclasses
 from collections.abc import Iterable, Sequence
+from pathlib import Path
 
 from mpi4py import MPI
 from petsc4py import PETSc
@@ -50,6 +51,7 @@ import ufl
 from dolfinx import fem
 from dolfinx import mesh as dmesh
 from fsi_dlm.bodyfitted_mesh import _gmsh_model
+from fsi_dlm.conformation import ConformationMonitor, min_eigenvalues
 from fsi_dlm.forms.viscoelastic import oldroyd_b_residual, total_stress
 from fsi_dlm.linear_system import scoped_options
 
@@ -314,6 +316,14 @@ class SteadyOldroydB:
         self.fluid, self._prefix, self._facets = fluid, prefix, facets
         self.Wi: float | None = None
         self.iterations: list[tuple[float, int]] = []
+        #: Every Newton solve that did not converge: ``Wi``, the SNES ``reason`` and the
+        #: ``residuals`` (the function norm at each iteration) of that attempt.
+        self.failures: list[dict] = []
+        #: The SNES residual norms of the last solve (converged or not).
+        self.residuals: list[float] = []
+        #: Positive-definiteness of ``c = I + (lambda / eta_p) tau`` after each converged
+        #: solve (:class:`fsi_dlm.conformation.ConformationMonitor`, ``when`` = ``{"Wi": ..}``).
+        self.monitor = ConformationMonitor(msh.comm, "body-fitted Oldroyd-B")
         cell = msh.basix_cell()
         el = [
             basix.ufl.element("Lagrange", cell, 2, shape=(2,)),
@@ -408,14 +418,24 @@ class SteadyOldroydB:
         snes = self.problem.solver
         with scoped_options(self._prefix, NEWTON_OPTIONS):
             snes.setFromOptions()
+            snes.setConvergenceHistory(length=int(NEWTON_OPTIONS["snes_max_it"]) + 1, reset=True)
             self.problem.solve()
         reason, its = snes.getConvergedReason(), snes.getIterationNumber()
+        self.residuals = [float(r) for r in snes.getConvergenceHistory()[0]]
         ok = reason > 0 and bool(np.isfinite(self.u.x.array).all())
         ok = self.W.mesh.comm.allreduce(ok, op=MPI.LAND)
         if ok:
             self.Wi = Wi
             self.iterations.append((Wi, its))
+            tau = self.u.sub(2).collapse()
+            self.monitor.check(tau, float(self._c["lam"].value), self.fluid.eta_p, {"Wi": Wi})
         else:
+            names = {
+                v: k for k, v in vars(PETSc.SNES.ConvergedReason).items() if isinstance(v, int)
+            }
+            self.failures.append(
+                {"Wi": Wi, "reason": names.get(reason, str(reason)), "residuals": self.residuals}
+            )
             self.u.x.array[:] = saved
             if self.Wi is not None:
                 self._set_wi(self.Wi)
@@ -473,6 +493,54 @@ class SteadyOldroydB:
     def fields(self) -> Sequence[fem.Function]:
         """Copies of ``(v, p, tau, G)`` on their own (collapsed) spaces."""
         return [self.u.sub(i).collapse() for i in range(4)]
+
+    def write_fields(self, path: Path) -> None:
+        """The current state (``v``, ``p``, ``tau``, and ``c``'s least eigenvalue) to XDMF.
+
+        XDMF carries Lagrange fields of the mesh's geometry degree only (2 on the
+        curved cylinder meshes, 1 on :func:`channel_mesh`), so each field is
+        interpolated into that degree (exact for P1 ``p`` and ``tau`` on a degree-2
+        mesh): ``velocity`` (vector), ``pressure``, ``polymer_stress`` (the 3x3 tensor
+        ``[[xx, xy, 0], [xy, yy, 0], [0, 0, 0]]`` that ParaView reads),
+        ``conformation_min_eigenvalue`` (of ``c = I + (lambda / eta_p) tau``); time
+        stamp: the current ``Wi``.
+
+        Note:
+            Collective.
+        """
+        from dolfinx.io import XDMFFile
+
+        msh = self.W.mesh
+        deg = msh.geometry.cmaps[0].degree
+        cell = msh.basix_cell()
+        v, p, tau, _ = self.fields()
+        out = []
+        for name, src, shape in (("velocity", v, (2,)), ("pressure", p, ())):
+            f = fem.Function(fem.functionspace(msh, ("Lagrange", deg, shape)), name=name)
+            f.interpolate(src)
+            out.append(f)
+        sym = fem.Function(
+            fem.functionspace(
+                msh, basix.ufl.element("Lagrange", cell, deg, shape=(2, 2), symmetry=True)
+            )
+        )
+        sym.interpolate(tau)
+        full = fem.Function(
+            fem.functionspace(msh, ("Lagrange", deg, (3, 3))), name="polymer_stress"
+        )
+        if not np.array_equal(full.function_space.dofmap.list, sym.function_space.dofmap.list):
+            raise RuntimeError("the full and symmetric tensor spaces number nodes differently")
+        t = sym.x.array.reshape(-1, 3)
+        full.x.array.reshape(-1, 9)[:, [0, 1, 3, 4]] = t[:, [0, 1, 1, 2]]
+        lam, eta_p = float(self._c["lam"].value), self.fluid.eta_p
+        s = lam / eta_p if eta_p > 0.0 else 0.0
+        eig = fem.Function(out[1].function_space, name="conformation_min_eigenvalue")
+        eig.x.array[:] = min_eigenvalues(1.0 + s * t[:, 0], s * t[:, 1], 1.0 + s * t[:, 2])
+        time = 0.0 if self.Wi is None else float(self.Wi)
+        with XDMFFile(msh.comm, str(path), "w") as xdmf:
+            xdmf.write_mesh(msh)
+            for f in [*out, full, eig]:
+                xdmf.write_function(f, time)
 
     def drag_coefficient(self, half: bool) -> tuple[float, float]:
         """``K = F_x / (eta U)`` (reaction, integral), doubled on a half mesh."""

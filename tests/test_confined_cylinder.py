@@ -184,3 +184,43 @@ def test_dlmfd_parallel_equals_serial():
     parallel = _drag(comm)
     serial = _drag(MPI.COMM_SELF)  # on every rank (the cleanup of a solver is collective)
     assert abs(parallel / serial - 1) < 1e-8, (parallel, serial)  # measured 7e-16 at 128x32
+
+
+def test_newton_failure_records(outdir, monkeypatch):
+    """A real SNES failure (one Newton iteration allowed: Wi 0 converges, every Wi > 0
+    fails): exit 3, each failed attempt's residual norms and reason, the conformation
+    (c = I at Wi 0), and the last converged state's fields (v, p, tau) in fluid.xdmf."""
+    import h5py
+    import numpy as np
+
+    from fsi_dlm import viscoelastic
+
+    monkeypatch.setitem(viscoelastic.NEWTON_OPTIONS, "snes_max_it", 1)
+    rc, s = _reference(outdir, "--wi", "0.2", "--h", str(H))
+    assert rc == 3 and not s["converged"] and s["Wi"] == 0.0 and s["newton_failed_at"] == 0.1
+    tries = s["failed_attempts"]
+    assert tries[0]["Wi"] == 0.1 and len(tries) == 7  # 0.1, 0.05, ..., 0.1 / 64 < 1e-3 stops
+    for t in tries:
+        assert t["reason"] == "DIVERGED_MAX_IT" and len(t["residuals"]) == 2, t
+        assert t["residuals"][1] > 0
+    assert s["residual_history"] == tries[-1]["residuals"]
+    assert s["conformation"]["min_eigenvalue"] == 1.0  # lambda = 0: c = I
+    assert s["fields_Wi"] == 0.0 and s["fields"] == "fluid.xdmf"
+    if MPI.COMM_WORLD.rank == 0:
+        text = (outdir / "fluid.xdmf").read_text()
+        for name in ("velocity", "pressure", "polymer_stress", "conformation_min_eigenvalue"):
+            assert f'Attribute Name="{name}"' in text, name
+        with h5py.File(outdir / "fluid.h5") as f:
+            u = f["Function/velocity/0"][:]
+        assert np.isfinite(u).all() and 1.5 - 1e-9 < u[:, 0].max() < 4  # inflow peak 1.5 U
+
+
+def test_body_fitted_not_positive_definite(outdir):
+    """On the coarse mesh c stops being positive definite from Wi 0.6: reported where
+    (the largest |c| deficit) and at which Wi; the Wi <= 0.5 steps are positive definite."""
+    rc, s = _reference(outdir, "--wi", "0.6", "--h", str(H))
+    assert rc == 0
+    bad = s["conformation"]["not_positive_definite"]
+    assert [e["Wi"] for e in bad] == [0.6], bad
+    x, y = bad[0]["at"]
+    assert bad[0]["min_eigenvalue"] < 0 and x * x + y * y >= 1 - 1e-9 and 0 <= y <= 2 + 1e-9

@@ -293,3 +293,149 @@ def test_no_resume_in_physical_time(root):
     p = Parameters(problem="shear-particle", fluid_model="oldroyd-b").validate("test")
     with pytest.raises(ConfigError, match="cannot be resumed"):
         run_case(p, root / "resume", resume=True)
+
+
+# -- positive-definiteness of the conformation c = I + (lambda / eta_p) tau ------------------
+def test_min_eigenvalues_closed_form():
+    """The closed form against numpy's symmetric eigensolver."""
+    from fsi_dlm.conformation import min_eigenvalues
+
+    rng = np.random.default_rng(7)
+    a, b, d = rng.normal(size=(3, 50))
+    exact = np.linalg.eigvalsh(np.stack([np.stack([a, b], -1), np.stack([b, d], -1)], -2))[:, 0]
+    assert np.allclose(min_eigenvalues(a, b, d), exact, rtol=0, atol=1e-13)
+
+
+def _poiseuille_polymer(n: int, lam: float) -> PolymerStress:
+    msh = dmesh.create_rectangle(
+        MPI.COMM_WORLD, [[0.0, -1.0], [1.0, 1.0]], [n, 2 * n], dmesh.CellType.quadrilateral
+    )
+    v = fem.Function(fem.functionspace(msh, ("Lagrange", 2, (2,))))
+    v.interpolate(lambda x: np.vstack([1.5 * (1 - x[1] ** 2), 0 * x[0]]))  # exact in Q2
+    return PolymerStress(v, [], ETA_P, lam)
+
+
+def test_conformation_of_poiseuille_flow():
+    """Steady shear: c = [[1 + 2 s^2, s], [s, 1]], s = lambda gdot; least eigenvalue
+    1 + s^2 - s sqrt(1 + s^2), smallest at the walls (|gdot| = 3 there for u = 1.5 (1 - y^2)).
+
+    Measured: 5.3e-4 relative below the exact 0.54584 on 16x32 cells (2.1e-3 on 8x16: the
+    second-order error of tau), at y = -1 or 1.
+    """
+    lam = 0.5
+    poly = _poiseuille_polymer(16, lam)
+    poly.set_when(step=1)
+    poly.update()
+    s = lam * 3.0
+    exact = 1 + s * s - s * math.sqrt(1 + s * s)
+    rec = poly.record()
+    assert abs(rec["min_eigenvalue"] / exact - 1) < 1e-3, (rec, exact)
+    x, y = rec["at"]
+    assert abs(abs(y) - 1) < 1e-12 and -1e-12 <= x <= 1 + 1e-12, rec
+    assert rec["when"] == {"step": 1} and rec["not_positive_definite"] == []
+    poly.destroy()
+
+
+def test_conformation_not_positive_definite(caplog):
+    """A stress set through the API whose c = (1 - 3 e^(-r^2 / 0.01)) I at (0.25, 0.5):
+    least eigenvalue -2 there, reported with its place and step (once per step)."""
+    import logging
+
+    lam = 0.5
+    poly = _poiseuille_polymer(8, lam)
+    x0, y0 = 0.25, 0.5  # a node of the 8x16 mesh
+
+    def bump(x):
+        g = -3.0 * ETA_P / lam * np.exp(-((x[0] - x0) ** 2 + (x[1] - y0) ** 2) / 0.01)
+        return np.vstack([g, 0 * g, 0 * g, g])
+
+    poly.tau.interpolate(bump)
+    with caplog.at_level(logging.WARNING, logger="fsi_dlm.conformation"):
+        for t in (0.5, 0.5, 1.0):  # twice in the step t = 0.5: one entry
+            value = poly.monitor.check(poly.tau, lam, ETA_P, {"t": t})
+            assert abs(value + 2.0) < 1e-12, value
+    rec = poly.record()
+    assert rec["not_positive_definite_checks"] == 3
+    assert [e["t"] for e in rec["not_positive_definite"]] == [0.5, 1.0]
+    for e in rec["not_positive_definite"]:
+        assert np.allclose(e["at"], [x0, y0], atol=1e-12) and abs(e["min_eigenvalue"] + 2) < 1e-12
+    if MPI.COMM_WORLD.rank == 0:
+        lines = [
+            r.getMessage() for r in caplog.records if "not positive definite" in r.getMessage()
+        ]
+        assert len(lines) == 2 and "(x, y) = (0.25, 0.5), t = 0.5" in lines[0], lines
+    poly.destroy()
+
+
+def test_fields_hold_the_polymer(root):
+    """fluid.xdmf of an Oldroyd-B run: tau (a tensor), tr c and c's least eigenvalue, the
+    latter equal to the summary's last check."""
+    import h5py
+
+    rc, s = _cli_run(root, "fields", "--fluid-model", "oldroyd-b", "--wi", "0.2")
+    assert rc == 0
+    out = root / "fields2"
+    from fsi_dlm import cli
+
+    base = ["run", "--fluid", "10x10", "--solid", "2x10", "--steady", "--quiet"]
+    assert cli.main([*base, "--fluid-model", "oldroyd-b", "--wi", "0.2", "--output", str(out)]) == 0
+    if MPI.COMM_WORLD.rank == 0:
+        import json
+
+        summary = json.loads((out / "summary.json").read_text())
+        text = (out / "fluid.xdmf").read_text()
+        assert 'Attribute Name="polymer_stress" AttributeType="Tensor"' in text
+        with h5py.File(out / "fluid.h5") as f:
+            tau = f["Function/polymer_stress/0"][:]
+            trace = f["Function/conformation_trace/0"][:]
+            least = f["Function/conformation_min_eigenvalue/0"][:]
+        assert tau.shape[1] == 9 and np.allclose(tau[:, 1], tau[:, 3])  # symmetric 3x3
+        assert not tau[:, [2, 5, 6, 7, 8]].any()
+        lam, eta_p = 12 * 0.2, 0.41  # lambda = Wi H / U, U = 1/12; eta_p = (1 - beta) eta
+        assert np.allclose(trace.ravel(), 2 + lam / eta_p * (tau[:, 0] + tau[:, 4]))
+        conf = summary["conformation"]
+        assert abs(least.min() - conf["last"]["min_eigenvalue"]) < 1e-12, conf
+        assert 0 < conf["min_eigenvalue"] < 1 and conf["not_positive_definite"] == []
+        assert s["conformation"]["min_eigenvalue"] == conf["min_eigenvalue"]
+
+
+# -- failures: exit 3 with the history and the last state ----------------------------------
+def test_divergence_exit_3(root, capsys):
+    """channel-bar at Wi 2 (F 10x10): the passes diverge (pass 9, 0.1 s): exit 3, the
+    history of t_c and of the change of tau, c not positive definite where and when, and
+    the fields of the last pass that did not diverge."""
+    import h5py
+
+    from fsi_dlm import cli
+
+    out = root / "diverged"
+    base = ["run", "--fluid", "10x10", "--solid", "2x10", "--steady", "--quiet"]
+    rc = cli.main([*base, "--fluid-model", "oldroyd-b", "--wi", "2", "--output", str(out)])
+    assert rc == 3
+    import json
+
+    s = json.loads((out / "summary.json").read_text())
+    assert not s["converged"] and "diverged at pass" in s["reason"], s["reason"]
+    hist = s["residual_history"]
+    assert (
+        hist == s["tc"][-10:] and hist[-1] > 1e6 and len(s["polymer_change_history"]) == len(hist)
+    )
+    assert s["fields_step"] == s["steps"] - 1
+    bad = s["conformation"]["not_positive_definite"]
+    assert bad and all(e["Wi"] == 2.0 and e["min_eigenvalue"] <= 0 for e in bad)
+    assert [e["pass"] for e in bad] == sorted({e["pass"] for e in bad})  # one entry per pass
+    if MPI.COMM_WORLD.rank == 0:
+        with h5py.File(out / "fluid.h5") as f:
+            assert np.isfinite(f["Function/velocity/0"][:]).all()
+        err = capsys.readouterr().err
+        line = next(x for x in err.splitlines() if "not converged" in x)
+        assert "Oldroyd-B at Wi = 2" in line and f"{hist[-1]:.3e}" in line, line
+        assert f"state of pass {s['fields_step']}" in line, line
+
+
+def test_pass_limit_exit_3(root):
+    """The pass limit (--max-steps 3 at Wi 0.5): exit 3 with the three passes' history."""
+    rc, s = _cli_run(root, "limit", "--fluid-model", "oldroyd-b", "--wi", "0.5", "--max-steps", "3")
+    assert rc == 3 and not s["converged"] and "max_steps = 3" in s["reason"]
+    assert s["residual_history"] == s["tc"] and len(s["tc"]) == 3
+    assert len(s["polymer_change_history"]) == 3 and s["fields_step"] is None

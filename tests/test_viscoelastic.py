@@ -62,6 +62,7 @@ def _poiseuille_errors(ny: int, wis: list[float]) -> dict[float, tuple[float, fl
         out[Wi] = (
             _norm(v - v_ex, msh) / _norm(v_ex, msh),
             _norm(tau - tau_ex, msh) / _norm(tau_ex, msh),
+            solver.monitor.last,  # least eigenvalue of c after this step, and where
         )
     return out
 
@@ -80,11 +81,29 @@ def test_poiseuille_exact_profile():
 
 @pytest.mark.parametrize("Wi", [0.5, 1.0])
 def test_poiseuille_converges(poiseuille_runs, Wi):
-    (ev1, et1), (ev2, et2) = poiseuille_runs[40][Wi], poiseuille_runs[80][Wi]
+    (ev1, et1, _), (ev2, et2, _) = poiseuille_runs[40][Wi], poiseuille_runs[80][Wi]
     assert max(ev1, et1, ev2, et2) < 1e-3
     rate_v, rate_tau = math.log2(ev1 / ev2), math.log2(et1 / et2)
     assert rate_v > 1.5, (ev1, ev2)
     assert rate_tau > 1.8, (et1, et2)  # P1 stress, tau_xx quadratic in y: second order
+
+
+@pytest.mark.parametrize("Wi", [0.5, 1.0])
+def test_poiseuille_conformation(poiseuille_runs, Wi):
+    """c = [[1 + 2 s^2, s], [s, 1]] in steady shear, s = lambda gdot: least eigenvalue
+    1 + s^2 - s sqrt(1 + s^2), least at the walls y = +-1 (gdot = 3 U / H there).
+
+    Measured, relative, 40 -> 80 cells across: 2.8e-4 -> 6.9e-5 (Wi 0.5), 3.8e-4 -> 9.7e-5
+    (Wi 1), below the exact value: second order, as the stress.
+    """
+    s = CHANNEL.relaxation_time(Wi) * 3.0
+    exact = 1 + s * s - s * math.sqrt(1 + s * s)
+    errors = []
+    for ny in (40, 80):
+        value, (x, y) = poiseuille_runs[ny][Wi][2]
+        errors.append(abs(value / exact - 1))
+        assert abs(abs(y) - 1) < 1e-12 and -1e-12 <= x <= 1 + 1e-12, (x, y)
+    assert errors[1] < 2e-4 and math.log2(errors[0] / errors[1]) > 1.8, errors
 
 
 @pytest.fixture(scope="module")

@@ -179,6 +179,33 @@ def run_summary(p, s: dict) -> dict:
     }
 
 
+#: The reference's field file: the last converged state (v, p, tau) on the half channel.
+FIELDS = "fluid.xdmf"
+#: The last this many Newton residual norms in the failure's log line.
+HISTORY = 10
+
+
+def _write_state(solver, outdir: Path, comm: MPI.Comm) -> None:
+    """:data:`FIELDS` (and its ``.h5``) from the solver's state, written then renamed."""
+    import os
+    import shutil
+    import tempfile
+
+    tmp = Path(
+        comm.bcast(tempfile.mkdtemp(dir=outdir, prefix=".fields-") if comm.rank == 0 else None)
+    )
+    try:
+        solver.write_fields(tmp / FIELDS)
+        comm.Barrier()
+        if comm.rank == 0:
+            for name in (FIELDS, Path(FIELDS).with_suffix(".h5").name):
+                os.replace(tmp / name, outdir / name)
+    finally:
+        comm.Barrier()
+        if comm.rank == 0:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
 def reference(p, h: float | None, outdir: Path, comm: MPI.Comm = MPI.COMM_WORLD) -> int:
     """The body-fitted Oldroyd-B reference: ``summary.json`` with ``drag_K`` (collective).
 
@@ -190,7 +217,8 @@ def reference(p, h: float | None, outdir: Path, comm: MPI.Comm = MPI.COMM_WORLD)
 
     Returns:
         The exit code: 0, or 3 where Newton failed before ``wi`` (what was
-        reached is in ``summary.json``).
+        reached is in ``summary.json``, with the failed attempts' SNES residual
+        norms; :data:`FIELDS` holds the last converged state).
     """
     from fsi_dlm import problems
     from fsi_dlm.bodyfitted_cli import write_results
@@ -246,6 +274,12 @@ def reference(p, h: float | None, outdir: Path, comm: MPI.Comm = MPI.COMM_WORLD)
         "boundary integral of sigma n)",
         "continuation": steps,
         "newton_failed_at": failure,
+        # the SNES residual norms of the last solve: the failed attempt where Newton failed
+        "residual_history": solver.residuals,
+        "failed_attempts": solver.failures,
+        "conformation": solver.monitor.as_dict(),
+        "fields": FIELDS,
+        "fields_Wi": solver.Wi,
     }
     result = {
         "solids": [],
@@ -271,13 +305,21 @@ def reference(p, h: float | None, outdir: Path, comm: MPI.Comm = MPI.COMM_WORLD)
         kind=KIND,
         extra=extra,
     )
+    _write_state(solver, Path(outdir), comm)
     if not converged:
         if comm.rank == 0:
+            tried = solver.failures[-1] if solver.failures else {"Wi": failure, "residuals": []}
             logger.error(
-                "Newton did not converge at Wi = %g (continuation step below 1e-3); last "
-                "converged Wi = %s; results so far in %s",
+                "Newton did not converge at Wi = %g (continuation step below 1e-3; the last "
+                "attempt, at Wi = %.6g, %s, residual norms %s); last converged Wi = %s; the "
+                "fields of Wi = %s in %s; results so far in %s",
                 failure,
+                tried["Wi"],
+                tried.get("reason", ""),
+                ", ".join(f"{r:.3e}" for r in tried["residuals"][-HISTORY:]),
                 last["Wi"],
+                solver.Wi,
+                Path(outdir) / FIELDS,
                 Path(outdir) / "summary.json",
             )
         return 3
