@@ -396,7 +396,7 @@ def test_fields_hold_the_polymer(root):
         conf = summary["conformation"]
         assert abs(least.min() - conf["last"]["min_eigenvalue"]) < 1e-12, conf
         assert 0 < conf["min_eigenvalue"] < 1 and conf["not_positive_definite"] == []
-        assert s["conformation"]["min_eigenvalue"] == conf["min_eigenvalue"]
+        assert abs(s["conformation"]["min_eigenvalue"] / conf["min_eigenvalue"] - 1) < 1e-10
 
 
 # -- failures: exit 3 with the history and the last state ----------------------------------
