@@ -8,7 +8,8 @@ import fsi_dlm  # noqa: F401, I001  (first: the wheel stack loads before dolfinx
 #
 # ``python -m fsi_dlm study viscoelastic --quick``: structure, files, and what physics and
 # the body-fitted reference say (DLM/FD K within 3 % of the body-fitted K at Wi 0 and 0.2;
-# elasticity lowers K; the four sets agree on the bar). Serial and ``mpirun -n 2``.
+# elasticity lowers K; the four sets agree on the bar; the soft particle at Wi 0 is the
+# Newtonian run, and deforms less at first at Wi 0.2). Serial and ``mpirun -n 2``.
 
 import json
 from pathlib import Path
@@ -37,7 +38,7 @@ def test_structure_and_files(study):
     cases, ref = plan(True)
     assert [r["id"] for r in rec["cases"]] == [c.id for c in cases]
     assert rec["not_converged"] == [] and rec["reference"]["args"] == ref
-    for name in ("cylinder", "bar"):
+    for name in ("cylinder", "bar", "particle"):
         assert (path / "fig" / f"viscoelastic_{name}.csv").stat().st_size > 0
         assert (path / "fig" / f"viscoelastic_{name}.png").read_bytes()[:4] == b"\x89PNG"
 
@@ -66,6 +67,19 @@ def test_bar_sets_agree(study):
     for st in ("D_V", "D_SV", "B_V", "B_SV"):
         F = {r["Wi"]: r["Fx"] for r in bar if r["set"] == st}
         assert 0 < abs(F[0.2] / F[0.0] - 1) < 0.01, F
+
+
+def test_particle(study):
+    """The soft disk: Oldroyd-B at Wi 0 is the Newtonian run (D and theta); at
+    Wi 0.2 the polymer, starting from rest, first carries less stress: a smaller D."""
+    _, rec = study
+    rows = {r["id"]: r for r in rec["particle"]}
+    assert set(rows) == {"particle-newtonian", "particle-wi0", "particle-wi0p2"}
+    a, b, c = (rows[k]["history"] for k in ("particle-newtonian", "particle-wi0", "particle-wi0p2"))
+    for key, tol in (("DCa", 1e-10), ("deg", 1e-8)):  # measured 2e-12 and 2e-10 (degrees)
+        assert max(abs(x - y) for x, y in zip(a[key][1:], b[key][1:], strict=True)) < tol, key
+    assert all(0 < d < n for d, n in zip(c["DCa"][1:], a["DCa"][1:], strict=True))
+    assert rows["particle-wi0p2"]["relaxation_time"] == 0.2  # lambda = Wi / gamma
 
 
 def test_rerun_reads_back(study, monkeypatch):
