@@ -335,13 +335,15 @@ def _particle_figure(rows: list[dict[str, Any]], folder: Path, plt) -> None:
     dt_ax.set_ylabel("D / Ca")
     tt_ax.set_ylabel("theta (degrees)")
     tt_ax.set_xlabel("t gamma")
-    dw_ax.set_ylabel("steady D / Ca (second half; bars: min..max)")
+    dw_ax.set_ylabel("steady D / Ca")
     tw_ax.set_ylabel("steady theta (degrees)")
     dt_ax.legend(fontsize=8)
     for ax in axes.ravel():
         ax.grid(alpha=0.3)
     fig.suptitle(
-        f"Soft disk in Oldroyd-B shear (Ca = {rows[0]['Ca']:g}, beta 0.59, F({rows[0]['fluid']}))"
+        f"Soft disk in Oldroyd-B shear (Ca = {rows[0]['Ca']:g}, beta 0.59, F({rows[0]['fluid']}));"
+        " steady: mean over the second half, bars min..max",
+        fontsize=10,
     )
     fig.tight_layout()
     fig.savefig(folder / "viscoelastic_particle.png", dpi=110)
