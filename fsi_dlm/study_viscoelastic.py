@@ -191,6 +191,30 @@ def _particle_row(case: Case, s: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def _particle_changes(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Each run's D / Ca and theta minus the Newtonian run's, step by step, over its window.
+
+    The mesh makes D oscillate in time by a few per cent at F(64x32) (the solid's nodes
+    passing over the fluid cells), the same in every run; the difference to the Newtonian
+    run at the same times is the polymer's effect without it (``dD_over_Ca``,
+    ``dtheta_deg``: mean, least and largest over the second half).
+    """
+    newt = next((r for r in rows if r["model"] == "newtonian" and r["converged"]), None)
+    for r in rows:
+        if newt is None or not r["converged"] or r["history"]["t"] != newt["history"]["t"]:
+            continue
+        t = np.asarray(r["history"]["t"])
+        sel = (t > r["window"][0] + 1e-9) & (t <= r["window"][1] + 1e-9)
+        for key, name in (("DCa", "dD_over_Ca"), ("deg", "dtheta_deg")):
+            d = (np.asarray(r["history"][key]) - np.asarray(newt["history"][key]))[sel]
+            r |= {
+                name: float(d.mean()),
+                f"{name}_min": float(d.min()),
+                f"{name}_max": float(d.max()),
+            }
+    return rows
+
+
 def run_viscoelastic_study(
     outdir: Path,
     comm: MPI.Comm = MPI.COMM_WORLD,
@@ -229,7 +253,7 @@ def run_viscoelastic_study(
             ok = r["K"] is not None and r["K_ref"] is not None
             r["error"] = r["K"] / r["K_ref"] - 1 if ok else None
     record["bar"] = [r for r in rows if r["id"].startswith("bar-")]
-    record["particle"] = [r for r in rows if r["id"].startswith("particle-")]
+    record["particle"] = _particle_changes([r for r in rows if r["id"].startswith("particle-")])
     record["not_converged"] = [r["id"] for r in rows if not r["converged"]]
     if comm.rank == 0:
         outdir.mkdir(parents=True, exist_ok=True)
@@ -246,7 +270,9 @@ def run_viscoelastic_study(
         if record["particle"]:
             cols = ["model", "Wi", "relaxation_time", "Ca", "fluid", "D_over_Ca"]
             cols += ["D_over_Ca_min", "D_over_Ca_max", "D_over_Ca_last", "theta_deg"]
-            cols += ["theta_deg_min", "theta_deg_max", "theta_deg_last", "omega", "converged"]
+            cols += ["theta_deg_min", "theta_deg_max", "theta_deg_last", "omega"]
+            cols += ["dD_over_Ca", "dD_over_Ca_min", "dD_over_Ca_max", "dtheta_deg"]
+            cols += ["dtheta_deg_min", "dtheta_deg_max", "converged"]
             atomic_write_bytes(
                 figures / "viscoelastic_particle.csv", csv_bytes(record["particle"], cols)
             )
