@@ -346,7 +346,7 @@ def _particle_figure(rows: list[dict[str, Any]], folder: Path, plt) -> None:
         style = {"color": "k", "ls": ":"} if newtonian else {}
         h = r["history"]
         dt_ax.plot(h["t"], h["DCa"], label=label, **style)
-        tt_ax.plot(h["t"], h["deg"], label=label, **style)
+        tt_ax.plot(h["t"][1:], h["deg"][1:], label=label, **style)  # t = 0: a disk, no axis
     pts = [r for r in rows if r["converged"] and r["model"] != "newtonian"]
     wi = [r["Wi"] for r in pts]
     for ax, key in ((dw_ax, "D_over_Ca"), (tw_ax, "theta_deg")):
