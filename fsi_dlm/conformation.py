@@ -16,7 +16,9 @@ processes with the place ``(x, y)`` of the minimum; a
 :class:`ConformationMonitor` keeps the least value of a run, logs a warning
 (where, when and the value) the first time in each step that ``c`` is not
 positive definite, and gives the record for ``summary.json``
-(:meth:`ConformationMonitor.as_dict`).
+(:meth:`ConformationMonitor.as_dict`). In the DLM/FD engine the stress lives in
+the solids too (the fictitious fluid); given the nodes inside the solids
+(:func:`inside_solids`) the monitor also keeps the least value outside them.
 """
 
 import logging
@@ -29,7 +31,7 @@ import numpy as np
 
 from dolfinx import fem
 
-__all__ = ["ConformationMonitor", "min_eigenvalues", "smallest_eigenvalue"]
+__all__ = ["ConformationMonitor", "inside_solids", "min_eigenvalues", "smallest_eigenvalue"]
 
 logger = logging.getLogger(__name__)
 
@@ -57,6 +59,25 @@ def _components(tau: fem.Function) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
     return xx, xy, yy, V.tabulate_dof_coordinates()[:n, :2]
 
 
+def _least(e: np.ndarray, X: np.ndarray, comm: MPI.Comm) -> tuple[float, list[float] | None]:
+    """The least of the values ``e`` at the points ``X`` over all processes, and where."""
+    local = (math.inf, None)
+    if e.size:
+        k = int(np.argmin(e))
+        local = (float(e[k]), [float(X[k, 0]), float(X[k, 1])])
+    found = comm.allgather(local)
+    value = min(v for v, _ in found)
+    return value, next(x for v, x in found if v == value)
+
+
+def _eigenvalues(tau: fem.Function, lam: float, eta_p: float) -> tuple[np.ndarray, np.ndarray]:
+    """Least eigenvalue of ``c`` at the owned nodes (non-finite: ``-inf``), and the nodes."""
+    xx, xy, yy, X = _components(tau)
+    s = lam / eta_p if eta_p > 0.0 else 0.0
+    e = min_eigenvalues(1.0 + s * xx, s * xy, 1.0 + s * yy)
+    return np.where(np.isfinite(e), e, -np.inf), X  # a non-finite stress is not SPD
+
+
 def smallest_eigenvalue(
     tau: fem.Function, lam: float, eta_p: float
 ) -> tuple[float, list[float] | None]:
@@ -74,19 +95,27 @@ def smallest_eigenvalue(
     Note:
         Collective.
     """
+    e, X = _eigenvalues(tau, lam, eta_p)
+    return _least(e, X, tau.function_space.mesh.comm)
+
+
+def inside_solids(tau: fem.Function, meshes) -> np.ndarray:
+    """Which owned nodes of ``tau``'s space lie in a cell of one of the (undeformed) ``meshes``.
+
+    Note:
+        Collective: the nodes of all processes are tested against every process's cells.
+    """
+    from fsi_dlm.checks import _inside
+
     comm = tau.function_space.mesh.comm
-    xx, xy, yy, X = _components(tau)
-    s = lam / eta_p if eta_p > 0.0 else 0.0
-    local = (math.inf, None)
-    if xx.size:
-        e = min_eigenvalues(1.0 + s * xx, s * xy, 1.0 + s * yy)
-        e = np.where(np.isfinite(e), e, -np.inf)  # a non-finite stress is not positive definite
-        k = int(np.argmin(e))
-        local = (float(e[k]), [float(X[k, 0]), float(X[k, 1])])
-    found = comm.allgather(local)
-    value = min(v for v, _ in found)
-    at = next(x for v, x in found if v == value)
-    return value, at
+    X = _components(tau)[3]
+    counts = comm.allgather(X.shape[0])
+    every = np.vstack(comm.allgather(X)) if sum(counts) else np.zeros((0, 2))
+    found = np.zeros(every.shape[0], dtype=bool)
+    for msh in meshes:
+        found |= _inside(msh, every)
+    start = sum(counts[: comm.rank])
+    return found[start : start + X.shape[0]]
 
 
 class ConformationMonitor:
@@ -107,8 +136,12 @@ class ConformationMonitor:
         count: Number of checks that found ``c`` not positive definite.
     """
 
-    def __init__(self, comm: MPI.Comm, label: str = "polymer"):
+    def __init__(self, comm: MPI.Comm, label: str = "polymer", inside=None):
         self.comm, self.label = comm, label
+        #: Boolean mask of the owned stress nodes inside a solid (the fictitious domain), or
+        #: None: then :attr:`fluid` (the least eigenvalue outside the solids) is recorded too.
+        self.inside = inside
+        self.fluid: dict[str, Any] | None = None
         self.min_eigenvalue: float | None = None
         self.at: list[float] | None = None
         self.when: dict[str, Any] = {}
@@ -130,7 +163,17 @@ class ConformationMonitor:
         Returns:
             The least eigenvalue.
         """
-        value, at = smallest_eigenvalue(tau, lam, eta_p)
+        e, X = _eigenvalues(tau, lam, eta_p)
+        value, at = _least(e, X, self.comm)
+        inside_solid = None
+        if self.inside is not None:
+            out = ~self.inside
+            v_f, at_f = _least(e[out], X[out], self.comm)
+            last = {"min_eigenvalue": v_f, "at": at_f}
+            if self.fluid is None or v_f < self.fluid["min_eigenvalue"]:
+                self.fluid = {"min_eigenvalue": v_f, "at": at_f, "when": dict(when)}
+            self.fluid["last"] = last
+            inside_solid = bool(v_f > value)  # the least is in a solid's fictitious fluid
         self.last = (value, at)
         if self.min_eigenvalue is None or value < self.min_eigenvalue:
             self.min_eigenvalue, self.at, self.when = value, at, dict(when)
@@ -140,10 +183,14 @@ class ConformationMonitor:
                 self._seen.append(dict(when))
                 if len(self.not_positive_definite) < LIMIT:
                     entry = {**when, "at": at, "min_eigenvalue": value}
+                    if inside_solid is not None:
+                        entry["inside_solid"] = inside_solid
                     self.not_positive_definite.append(entry)
                 if self.comm.rank == 0:
                     step = ", ".join(f"{k} = {v:g}" for k, v in when.items()) or "now"
                     where = "nowhere" if at is None else f"(x, y) = ({at[0]:.6g}, {at[1]:.6g})"
+                    if inside_solid:
+                        where += " (inside a solid: the fictitious fluid)"
                     logger.warning(
                         "%s: the conformation c = I + (lambda / eta_p) tau is not positive "
                         "definite at %s, %s: smallest eigenvalue %.6g",
@@ -165,4 +212,5 @@ class ConformationMonitor:
             else {"min_eigenvalue": self.last[0], "at": self.last[1]},
             "not_positive_definite": list(self.not_positive_definite),
             "not_positive_definite_checks": self.count,
+            **({} if self.inside is None else {"outside_solids": self.fluid}),
         }

@@ -48,7 +48,7 @@ import dolfinx.fem.petsc
 import ufl
 from dolfinx import default_scalar_type, fem
 from fsi_dlm.config import ConfigError
-from fsi_dlm.conformation import ConformationMonitor
+from fsi_dlm.conformation import ConformationMonitor, inside_solids
 from fsi_dlm.forms.polymer import gradient_projection, polymer_load, polymer_stress
 from fsi_dlm.problem import Param
 
@@ -160,6 +160,8 @@ def attach(solver, params) -> "PolymerStress | None":
         transient=transient,
     )
     poly.wi = float(params.wi)
+    if solver.solids:  # the least eigenvalue outside the solids (their undeformed meshes) too
+        poly.monitor.inside = inside_solids(poly.tau, [b.mesh for b in solver.solids])
     return poly
 
 

@@ -439,3 +439,16 @@ def test_pass_limit_exit_3(root):
     assert rc == 3 and not s["converged"] and "max_steps = 3" in s["reason"]
     assert s["residual_history"] == s["tc"] and len(s["tc"]) == 3
     assert len(s["polymer_change_history"]) == 3 and s["fields_step"] is None
+
+
+def test_inside_solids():
+    """The stress nodes in the bar (F 10x10: x in [0.4, 0.6], y <= 0.5; on its edges too),
+    whose conformation is the fictitious fluid's: the monitor keeps the least value outside."""
+    s = _run(0.2, True)
+    from fsi_dlm.conformation import _components, inside_solids
+
+    mask = inside_solids(s.polymer.tau, [b.mesh for b in s.solids])
+    X = _components(s.polymer.tau)[3]
+    bar = (X[:, 0] > 0.4 - 1e-9) & (X[:, 0] < 0.6 + 1e-9) & (X[:, 1] < 0.5 + 1e-9)
+    assert np.array_equal(mask, bar)
+    assert MPI.COMM_WORLD.allreduce(int(mask.sum()), op=MPI.SUM) == 3 * 6  # 3 x 6 nodes
