@@ -34,6 +34,11 @@ particles) each time step is a backward-Euler step of the time-dependent
 equation from the stress of the last step (:meth:`PolymerStress.begin_step`,
 called by :func:`fsi_dlm.loops.physical_time`), starting from ``tau = 0`` (a
 fluid at rest); such a run cannot be resumed from a checkpoint (exit 2).
+After each update the conformation ``c = I + (lambda / eta_p) tau`` is checked
+for positive definiteness (:class:`fsi_dlm.conformation.ConformationMonitor`,
+labelled with the loop's pass, step or time, :meth:`PolymerStress.set_when`),
+and the relative change of ``tau`` is kept (:attr:`PolymerStress.changes`);
+:func:`fsi_dlm.run.polymer_summary` puts both into ``summary.json``.
 """
 
 import math
@@ -209,6 +214,8 @@ class PolymerStress:
         tau: Polymer stress (symmetric tensor Q1).
         G: Projection of ``grad v`` (tensor Q1).
         updates: Number of updates so far.
+        changes: ``|tau_new - tau_old| / |tau_new|`` of each update.
+        monitor: The conformation check after each update.
 
     Note:
         Collective.
