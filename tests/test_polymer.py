@@ -32,6 +32,15 @@ ETA_P = 0.41  # polymer viscosity (beta = 0.59 with the channel-bar's eta = 1)
 _runs: dict = {}
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _close_cached_runs():
+    """Close the cached solvers when the module is done (their meshes' communicators)."""
+    yield
+    for s in _runs.values():
+        s.close()
+    _runs.clear()
+
+
 def _run(lam: float | None, steady: bool) -> DLMSolver:
     """The channel-bar on F(10x10)/S(2x10), Newtonian (``lam`` None) or Oldroyd-B (cached)."""
     if (lam, steady) not in _runs:
