@@ -25,6 +25,18 @@ import dolfinx.mesh
 from fsi_dlm.petsc_garbage import cleanup
 
 
+def pytest_collection_finish(session):
+    """Move everything imported so far (modules, classes, forms' code) out of the collector's way.
+
+    The fixture below collects garbage after every test; with the objects of dolfinx, UFL,
+    PETSc and the test modules frozen (``gc.freeze``, never freed anyway) each collection
+    scans only what the tests created: 29 ms a collection before, a third of the run time
+    of some files.
+    """
+    gc.collect()
+    gc.freeze()
+
+
 def pytest_runtest_setup(item):
     """Skip ``skip_in_parallel`` tests on more than one rank."""
     if item.get_closest_marker("skip_in_parallel") and MPI.COMM_WORLD.size > 1:
