@@ -56,6 +56,41 @@ def _window(h: dict[str, np.ndarray], key: str, t0: float, t1: float) -> dict[st
     }
 
 
+def soft_steady(
+    h: dict[str, np.ndarray], ca: float, t_end: float
+) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """A soft particle's D / Ca and angle, and their means over the second half of the run.
+
+    Args:
+        h: The particle's history (:func:`history`).
+        ca: The capillary number D is divided by.
+        t_end: The run's end time; the window is ``[t_end / 2, t_end]``.
+
+    Returns:
+        The history with ``DCa`` and ``deg`` (the angle in degrees, in [-90, 90)) added,
+        and the steady values: ``window``, ``D_over_Ca`` and ``theta_deg`` (means) with
+        their ``_min``, ``_max`` and ``_last``, and the mean ``omega``.
+    """
+    h = {
+        **h,
+        "DCa": h["D"] / ca,
+        "deg": np.degrees(np.remainder(h["theta"] + 0.5 * math.pi, math.pi) - 0.5 * math.pi),
+    }
+    d, th = _window(h, "DCa", t_end / 2, t_end), _window(h, "deg", t_end / 2, t_end)
+    return h, {
+        "window": [t_end / 2, t_end],
+        "D_over_Ca": d["mean"],
+        "D_over_Ca_min": d["min"],
+        "D_over_Ca_max": d["max"],
+        "D_over_Ca_last": float(h["DCa"][-1]),
+        "theta_deg": th["mean"],
+        "theta_deg_min": th["min"],
+        "theta_deg_max": th["max"],
+        "theta_deg_last": float(h["deg"][-1]),
+        "omega": _window(h, "omega", t_end / 2, t_end)["mean"],
+    }
+
+
 def _drifts(h: dict[str, np.ndarray]) -> dict[str, float]:
     return {
         "area_change": float(np.max(np.abs(h["area"] / h["area"][0] - 1.0))),
@@ -282,31 +317,14 @@ def analyse(
     if by["soft"]:
         rows = []
         for c in by["soft"]:
-            h = history(summaries[c.id])
-            t_end, ca = c.values["t_end"], c.info["Ca"]
-            h = {
-                **h,
-                "DCa": h["D"] / ca,
-                "deg": np.degrees(
-                    np.remainder(h["theta"] + 0.5 * math.pi, math.pi) - 0.5 * math.pi
-                ),
-            }
-            d, th = _window(h, "DCa", t_end / 2, t_end), _window(h, "deg", t_end / 2, t_end)
+            ca = c.info["Ca"]
+            h, steady = soft_steady(history(summaries[c.id]), ca, c.values["t_end"])
             row = {
                 "Ca": ca,
                 "box": c.info["box"],
                 "fluid": c.info["fluid"],
                 "h": _cell(c),
-                "D_over_Ca": d["mean"],
-                "D_over_Ca_min": d["min"],
-                "D_over_Ca_max": d["max"],
-                "D_over_Ca_last": float(h["DCa"][-1]),
-                "theta_deg": th["mean"],
-                "theta_deg_min": th["min"],
-                "theta_deg_max": th["max"],
-                "theta_deg_last": float(h["deg"][-1]),
-                "window": [t_end / 2, t_end],
-                "omega": _window(h, "omega", t_end / 2, t_end)["mean"],
+                **steady,
                 **_drifts(h),
             }
             # the unbounded exact theory (fsi_dlm.elastic_disk_theory) of the particle the run

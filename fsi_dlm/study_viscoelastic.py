@@ -49,7 +49,7 @@ from fsi_dlm.config import ConfigError, Parameters
 from fsi_dlm.io import atomic_write_bytes, csv_bytes, read_json
 from fsi_dlm.run import Interrupted, run_case, setup_logging
 from fsi_dlm.study_particle import _plain, _reference, parse_parts
-from fsi_dlm.study_particle_analysis import _window, history
+from fsi_dlm.study_particle_analysis import history, soft_steady
 
 __all__ = ["PARTS", "SIZES", "Case", "main", "plan", "run_viscoelastic_study"]
 
@@ -166,27 +166,14 @@ def _row(case: Case, s: dict[str, Any]) -> dict[str, Any]:
 
 def _particle_row(case: Case, s: dict[str, Any]) -> dict[str, Any]:
     """The soft particle's D / Ca and angle: histories, and the means over the second half."""
-    h = history(s)
-    t_end = float(case.values["t_end"])
-    h["DCa"] = h["D"] / PARTICLE_CA
-    h["deg"] = np.degrees(np.remainder(h["theta"] + 0.5 * math.pi, math.pi) - 0.5 * math.pi)
-    d, th = _window(h, "DCa", t_end / 2, t_end), _window(h, "deg", t_end / 2, t_end)
+    h, steady = soft_steady(history(s), PARTICLE_CA, float(case.values["t_end"]))
     lam = s["parameters"].get("wi", 0.0) / s["parameters"].get("shear_rate", 1.0)
     return {
         "model": case.values["fluid_model"],
         "Ca": PARTICLE_CA,
         "fluid": case.values["fluid"],
         "relaxation_time": lam,
-        "window": [t_end / 2, t_end],
-        "D_over_Ca": d["mean"],
-        "D_over_Ca_min": d["min"],
-        "D_over_Ca_max": d["max"],
-        "D_over_Ca_last": float(h["DCa"][-1]),
-        "theta_deg": th["mean"],
-        "theta_deg_min": th["min"],
-        "theta_deg_max": th["max"],
-        "theta_deg_last": float(h["deg"][-1]),
-        "omega": _window(h, "omega", t_end / 2, t_end)["mean"],
+        **steady,
         "history": {k: [float(x) for x in h[k]] for k in ("t", "DCa", "deg")},
     }
 
