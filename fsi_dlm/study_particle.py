@@ -41,6 +41,7 @@ import json
 import logging
 import math
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -505,6 +506,54 @@ def parse_parts(text: str | None, known: tuple[str, ...]) -> list[str] | None:
     return parts
 
 
+def run_study_command(
+    args: argparse.Namespace,
+    name: str,
+    known: tuple[str, ...],
+    run: Callable[..., dict[str, Any]],
+    before: Callable[[bool, list[str] | None], Any] | None = None,
+    **options: Any,
+) -> dict[str, Any] | int:
+    """The front shared by ``python -m fsi_dlm study particle|suspension|viscoelastic``.
+
+    Parses ``--parts`` against ``known``, calls ``before(quick, parts)`` (a check that
+    must fail before any logging is set up), sets up logging and runs ``run(outdir,
+    comm, quick=..., parts=..., figures_dir=..., **options)`` with ``--output``
+    (default ``results/studies/<name>``).
+
+    Returns:
+        The study's record, or 128 + the signal number when interrupted (rerun the same
+        command to continue).
+    """
+    comm = MPI.COMM_WORLD
+    parts = parse_parts(getattr(args, "parts", None), known)
+    outdir = getattr(args, "output", None) or Path(f"results/studies/{name}")
+    if before is not None:
+        before(args.quick, parts)
+    setup_logging(args.quiet, args.verbose, comm)
+    try:
+        return run(
+            outdir,
+            comm,
+            quick=args.quick,
+            parts=parts,
+            figures_dir=getattr(args, "figures", None),
+            **options,
+        )
+    except Interrupted as e:
+        logger.warning("interrupted by %s: rerun the same command to continue", e)
+        return 128 + e.signum
+
+
+def failed_status(record: dict[str, Any], name: str) -> int:
+    """0 when every case of the study ran to its end, else 3 (the failed cases logged)."""
+    failed = [r["id"] for r in record["cases"] if r["status"] != "done"]
+    if failed:
+        logger.error("study %s: failed: %s", name, ", ".join(failed))
+        return 3
+    return 0
+
+
 def main(args: argparse.Namespace) -> int:
     """Entry point of ``python -m fsi_dlm study particle``.
 
@@ -512,26 +561,13 @@ def main(args: argparse.Namespace) -> int:
         0 when every case ran to its end, 3 when one failed, 128 + signal number when
         interrupted (rerun the same command to continue).
     """
-    comm = MPI.COMM_WORLD
-    parts = parse_parts(getattr(args, "parts", None), PARTS)
-    outdir = getattr(args, "output", None) or Path("results/studies/particle")
-    plan(args.quick, parts)
-    setup_logging(args.quiet, args.verbose, comm)
-    try:
-        record = run_particle_study(
-            outdir,
-            comm,
-            quick=args.quick,
-            parts=parts,
-            figures_dir=getattr(args, "figures", None),
-            draw=not args.no_figures,
-            quiet=args.quiet,
-        )
-    except Interrupted as e:
-        logger.warning("interrupted by %s: rerun the same command to continue", e)
-        return 128 + e.signum
-    failed = [r["id"] for r in record["cases"] if r["status"] != "done"]
-    if failed:
-        logger.error("study particle: failed: %s", ", ".join(failed))
-        return 3
-    return 0
+    record = run_study_command(
+        args,
+        "particle",
+        PARTS,
+        run_particle_study,
+        before=plan,
+        draw=not args.no_figures,
+        quiet=args.quiet,
+    )
+    return record if isinstance(record, int) else failed_status(record, "particle")

@@ -42,8 +42,7 @@ import numpy as np
 
 from fsi_dlm.config import Parameters
 from fsi_dlm.io import atomic_write_bytes, csv_bytes
-from fsi_dlm.run import Interrupted, setup_logging
-from fsi_dlm.study_particle import Case, _run_or_load, parse_parts
+from fsi_dlm.study_particle import Case, _run_or_load, failed_status, run_study_command
 
 __all__ = ["PARTS", "SIZES", "analyse", "main", "plan", "run_suspension_study"]
 
@@ -428,24 +427,7 @@ def main(args: argparse.Namespace) -> int:
         0 when every case ran to its end, 3 when one failed, 128 + signal number when
         interrupted (rerun the same command to continue).
     """
-    comm = MPI.COMM_WORLD
-    parts = parse_parts(getattr(args, "parts", None), PARTS)
-    outdir = getattr(args, "output", None) or Path("results/studies/suspension")
-    setup_logging(args.quiet, args.verbose, comm)
-    try:
-        record = run_suspension_study(
-            outdir,
-            comm,
-            quick=args.quick,
-            parts=parts,
-            figures_dir=getattr(args, "figures", None),
-            draw_figures=not args.no_figures,
-        )
-    except Interrupted as e:
-        logger.warning("interrupted by %s: rerun the same command to continue", e)
-        return 128 + e.signum
-    failed = [r["id"] for r in record["cases"] if r["status"] != "done"]
-    if failed:
-        logger.error("study suspension: failed: %s", ", ".join(failed))
-        return 3
-    return 0
+    record = run_study_command(
+        args, "suspension", PARTS, run_suspension_study, draw_figures=not args.no_figures
+    )
+    return record if isinstance(record, int) else failed_status(record, "suspension")

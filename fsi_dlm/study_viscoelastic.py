@@ -47,8 +47,8 @@ import numpy as np
 
 from fsi_dlm.config import ConfigError, Parameters
 from fsi_dlm.io import atomic_write_bytes, csv_bytes, read_json
-from fsi_dlm.run import Interrupted, run_case, setup_logging
-from fsi_dlm.study_particle import _plain, _reference, parse_parts
+from fsi_dlm.run import run_case
+from fsi_dlm.study_particle import _plain, _reference, run_study_command
 from fsi_dlm.study_particle_analysis import history, soft_steady
 
 __all__ = ["PARTS", "SIZES", "Case", "main", "plan", "run_viscoelastic_study"]
@@ -371,23 +371,16 @@ def main(args: argparse.Namespace) -> int:
         0 when the study ran (a case that did not converge is recorded as a result),
         128 + signal number when interrupted (rerun the same command to continue).
     """
-    comm = MPI.COMM_WORLD
-    parts = parse_parts(getattr(args, "parts", None), PARTS)
-    outdir = getattr(args, "output", None) or Path("results/studies/viscoelastic")
-    setup_logging(args.quiet, args.verbose, comm)
-    try:
-        record = run_viscoelastic_study(
-            outdir,
-            comm,
-            quick=args.quick,
-            parts=parts,
-            figures_dir=getattr(args, "figures", None),
-            draw=not args.no_figures,
-            quiet=args.quiet,
-        )
-    except Interrupted as e:
-        logger.warning("interrupted by %s: rerun the same command to continue", e)
-        return 128 + e.signum
+    record = run_study_command(
+        args,
+        "viscoelastic",
+        PARTS,
+        run_viscoelastic_study,
+        draw=not args.no_figures,
+        quiet=args.quiet,
+    )
+    if isinstance(record, int):
+        return record
     if record["not_converged"]:
         logger.warning("not converged (recorded): %s", ", ".join(record["not_converged"]))
     return 0
