@@ -56,6 +56,7 @@ from fsi_dlm.problem import (
     Setup,
     Velocity,
     rectangle_fluid,
+    side,
     solid,
     tag_boundaries,
 )
@@ -135,7 +136,8 @@ def build(p, comm) -> Setup:
 
     R, U = p.radius, p.velocity
     x0, x1, H = -p.inlet_length * R, p.outlet_length * R, 2.0 * R
-    tol = 1e-10 * (x1 - x0)
+    s = x1 - x0
+    bottom, top = side(1, -H, s), side(1, H, s)
 
     def inflow(x):
         return np.vstack([1.5 * U * (1.0 - (x[1] / H) ** 2), np.zeros_like(x[1])])
@@ -145,9 +147,9 @@ def build(p, comm) -> Setup:
         ((x0, -H), (x1, H)),
         p.fluid,
         [
-            Boundary("inlet", Velocity(inflow), lambda x: np.isclose(x[0], x0, atol=tol)),
-            Boundary("outlet", Free(), lambda x: np.isclose(x[0], x1, atol=tol)),
-            Boundary("wall", NoSlip(), lambda x: np.isclose(np.abs(x[1]), H, atol=tol)),
+            Boundary("inlet", Velocity(inflow), side(0, x0, s)),
+            Boundary("outlet", Free(), side(0, x1, s)),
+            Boundary("wall", NoSlip(), lambda x: bottom(x) | top(x)),
         ],
         eta=p.eta,
     )

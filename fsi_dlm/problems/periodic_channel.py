@@ -28,6 +28,7 @@ from fsi_dlm.problem import (
     Setup,
     Solid,
     rectangle_fluid,
+    side,
 )
 
 NAME = "periodic-channel"
@@ -82,19 +83,16 @@ def build(p, comm) -> Setup:
     from fsi_dlm import shapes
 
     L, H = p.length, p.height
-    tol = 1e-10 * max(L, H)
+    s = max(L, H)
+    bottom, top = side(1, 0.0, s), side(1, H, s)
     fluid = rectangle_fluid(
         comm,
         ((0.0, 0.0), (L, H)),
         p.fluid,
         [
-            Boundary(
-                "wall",
-                NoSlip(),
-                lambda x: np.isclose(x[1], 0.0, atol=tol) | np.isclose(x[1], H, atol=tol),
-            ),
-            Boundary("inlet", Paired(), lambda x: np.isclose(x[0], 0.0, atol=tol)),
-            Boundary("outlet", Periodic("inlet"), lambda x: np.isclose(x[0], L, atol=tol)),
+            Boundary("wall", NoSlip(), lambda x: bottom(x) | top(x)),
+            Boundary("inlet", Paired(), side(0, 0.0, s)),
+            Boundary("outlet", Periodic("inlet"), side(0, L, s)),
         ],
         eta=p.eta,
         body_force=(p.pressure_gradient, 0.0),

@@ -51,7 +51,16 @@ import numpy as np
 
 from fsi_dlm import suspension
 from fsi_dlm.config import ConfigError
-from fsi_dlm.problem import Boundary, Paired, Param, Periodic, Setup, rectangle_fluid, solid
+from fsi_dlm.problem import (
+    Boundary,
+    Paired,
+    Param,
+    Periodic,
+    Setup,
+    rectangle_fluid,
+    side,
+    solid,
+)
 
 NAME = "shear-frame"
 DESCRIPTION = "a sliding bi-periodic (Lees-Edwards) frame in simple shear, a particle optional"
@@ -322,15 +331,15 @@ def linear_shear(gamma: float):
 def build(p, comm, at: np.ndarray | None = None) -> Setup:
     """The sliding frame and its particles (at the centres ``at``, by default :func:`centres`)."""
     (L, H), g = p.frame, p.shear_rate
-    tol = 1e-10 * max(L, H)
+    s = max(L, H)
     fluid = rectangle_fluid(
         comm,
         ((-L / 2, -H / 2), (L / 2, H / 2)),
         p.fluid,
         [
-            Boundary("left", Paired(), lambda x: np.isclose(x[0], -L / 2, atol=tol)),
-            Boundary("right", Periodic("left"), lambda x: np.isclose(x[0], L / 2, atol=tol)),
-            Boundary("bottom", Paired(), lambda x: np.isclose(x[1], -H / 2, atol=tol)),
+            Boundary("left", Paired(), side(0, -L / 2, s)),
+            Boundary("right", Periodic("left"), side(0, L / 2, s)),
+            Boundary("bottom", Paired(), side(1, -H / 2, s)),
             Boundary(
                 "top",
                 Periodic(
@@ -340,7 +349,7 @@ def build(p, comm, at: np.ndarray | None = None) -> Setup:
                     jump=(g * H, 0.0),
                     pairing=p.sliding_pairing,
                 ),
-                lambda x: np.isclose(x[1], H / 2, atol=tol),
+                side(1, H / 2, s),
             ),
         ],
         eta=p.eta,

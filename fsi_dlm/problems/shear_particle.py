@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from fsi_dlm.config import ConfigError
-from fsi_dlm.problem import Boundary, Param, Setup, Velocity, rectangle_fluid, solid
+from fsi_dlm.problem import Boundary, Param, Setup, Velocity, rectangle_fluid, side, solid
 
 NAME = "shear-particle"
 DESCRIPTION = "a free elastic disk or ellipse in simple shear between moving walls"
@@ -101,22 +101,19 @@ def couette(gamma: float):
 def build(p, comm) -> Setup:
     """The sheared box and the particle."""
     (L, H), g = p.box, p.shear_rate
-    tol = 1e-10 * max(L, H)
+    s = max(L, H)
+    left, right = side(0, -L / 2, s), side(0, L / 2, s)
     fluid = rectangle_fluid(
         comm,
         ((-L / 2, -H / 2), (L / 2, H / 2)),
         p.fluid,
         [
-            Boundary(
-                "bottom", Velocity((-g * H / 2, 0.0)), lambda x: np.isclose(x[1], -H / 2, atol=tol)
-            ),
-            Boundary(
-                "top", Velocity((g * H / 2, 0.0)), lambda x: np.isclose(x[1], H / 2, atol=tol)
-            ),
+            Boundary("bottom", Velocity((-g * H / 2, 0.0)), side(1, -H / 2, s)),
+            Boundary("top", Velocity((g * H / 2, 0.0)), side(1, H / 2, s)),
             Boundary(
                 "sides",
                 Velocity(couette(g)),
-                lambda x: np.isclose(np.abs(x[0]), L / 2, atol=tol),
+                lambda x: left(x) | right(x),
             ),
         ],
         eta=p.eta,
