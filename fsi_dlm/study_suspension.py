@@ -19,7 +19,12 @@ continued from their checkpoint when interrupted, as in ``study particle``):
             against the dilute theory :func:`dilute_intrinsic_viscosity`;
 ``multi``   N disks at phi = 0.2 (random positions, seed 0; Ca = 1e-3) with the
             repulsion: ``eta_eff(t)``, its mean after ``gamma t = 2``, the closest
-            approach of two particles, snapshots of the positions.
+            approach of two particles, snapshots of the positions;
+``frame``   the frame size and the seeds: ``16 L^2`` disks of the ``multi`` radius in
+            ``L x L`` frames on the same cells (``64 L`` a side), several seeds each
+            (the unit frame's seed 0 is the ``multi`` case): each run's mean
+            ``eta_eff`` after ``gamma t = 2``, and per frame the mean over the seeds
+            with its standard error.
 
 ``--quick`` runs tiny versions (coarse meshes, a few steps) for a test. Writes
 ``DIR/suspension.json`` (every number), ``suspension_*.csv`` and the figures
@@ -48,7 +53,7 @@ __all__ = ["PARTS", "SIZES", "analyse", "main", "plan", "run_suspension_study"]
 
 logger = logging.getLogger(__name__)
 
-PARTS = ("dilute", "ca", "multi")
+PARTS = ("dilute", "ca", "multi", "frame")
 FRAME = "shear-frame"
 STIFF_E = 3.0e5  # Ca = 1e-5: rigid to the bulk stress's accuracy
 MULTI_E = 3.0e3  # Ca = 1e-3
@@ -60,11 +65,22 @@ SIZES = {
         "dilute": ("64x64", (0.005, 0.01, 0.02, 0.03, 0.05), 0.02, 0.06),
         "ca": ("32x32", 0.05, (0.01, 0.05, 0.1, 0.2, 0.4), 0.02, (2.0, 2.0, 2.0, 4.0, 8.0), 1.0),
         "multi": ("64x64", 16, 0.2, 0.02, 10.0, 2.0),
+        # frame: (phi, cells per unit length, dt, t_end, the mean's start,
+        #         (frame side L, seeds) ...); N = 16 L^2 disks of the multi part's radius
+        "frame": (
+            0.2,
+            64,
+            0.02,
+            10.0,
+            2.0,
+            ((0.5, (0, 1, 2)), (0.75, (0, 1, 2)), (1.0, (0, 1, 2)), (1.25, (0, 1))),
+        ),
     },
     True: {
         "dilute": ("32x32", (0.02, 0.05), 0.02, 0.04),
         "ca": ("16x16", 0.05, (0.05, 0.2), 0.05, (0.2, 0.2), 0.1),
         "multi": ("16x16", 4, 0.2, 0.05, 0.2, 0.1),
+        "frame": (0.2, 16, 0.05, 0.2, 0.1, ((1.0, (0, 1)), (1.5, (0,)))),
     },
 }
 
@@ -115,6 +131,33 @@ def plan(quick: bool, parts: list[str] | None = None) -> list[Case]:
         }
         info = {"N": n, "phi": phi, "start": start}
         cases.append(Case(f"multi-N{n}-phi{phi:g}-F{mesh}", "multi", v, info))
+    if "frame" in parts:
+        phi, per_unit, dt, t_end, start, frames = z["frame"]
+        n_unit = z["multi"][1]  # disks in the unit frame: the multi part's radius throughout
+        for side, seeds in frames:
+            n = round(n_unit * side**2)
+            cells = round(per_unit * side)
+            mesh = f"{cells}x{cells}"
+            for seed in seeds:
+                v = {
+                    "problem": FRAME,
+                    "frame": f"{side:g}x{side:g}",
+                    "fluid": mesh,
+                    "particles": n,
+                    "area_fraction": phi,
+                    "seed": seed,
+                    "E": MULTI_E,
+                    "dt": dt,
+                    "t_end": t_end,
+                }
+                # the unit frame's seed 0 is the multi part's case (one run for both)
+                name = (
+                    f"multi-N{n}-phi{phi:g}-F{mesh}"
+                    if side == 1.0 and seed == 0
+                    else f"frame-L{side:g}-N{n}-seed{seed}-F{mesh}"
+                )
+                info = {"L": side, "N": n, "seed": seed, "phi": phi, "start": start}
+                cases.append(Case(name, "frame", v, info))
     return cases
 
 
@@ -233,7 +276,79 @@ def analyse(cases: list[Case], summaries: dict[str, dict]) -> dict[str, Any]:
             "t": b["t"],
             "eta_eff": b["eta_eff"],
         }
+    frame = [c for c in cases if c.group == "frame"]
+    if frame:
+        record["frame"] = _frame_record(frame, summaries)
     return record
+
+
+def _frame_record(cases: list[Case], summaries: dict[str, dict]) -> dict[str, Any]:
+    """Frame size and seeds: each run's mean ``eta_eff``, and their mean and spread per frame.
+
+    Each run's mean is over ``gamma t >= start``; its standard error is estimated
+    with one independent sample per shear time (the stress's correlation time,
+    about one shear time in the unit frame's run). Per frame side ``L``: the mean
+    over the seeds, their sample standard deviation and its standard error
+    ``std / sqrt(seeds)``.
+    """
+    from fsi_dlm.problems import shear_frame
+
+    rows = []
+    for c in cases:
+        s = summaries[c.id]
+        p = Parameters.from_dict(c.values, source=c.id)
+        b = s["bulk"]
+        t, eta = np.array(b["t"]), np.array(b["eta_eff"])
+        late = t >= c.info["start"] - 1e-9
+        span = float(t[late][-1] - t[late][0]) * p.shear_rate if late.sum() > 1 else 0.0
+        closest = shear_frame.closest_approach(p, s["particles"])
+        rows.append(
+            {
+                "L": c.info["L"],
+                "N": c.info["N"],
+                "seed": c.info["seed"],
+                "fluid": c.values["fluid"],
+                "phi_meshed": float(sum(r["area"][0] for r in s["particles"]))
+                / (p.frame[0] * p.frame[1]),
+                "t_reached": float(t[-1]) if t.size else 0.0,
+                "converged": bool(s["converged"]),
+                "eta_eff_mean": float(eta[late].mean()) if late.any() else math.nan,
+                "eta_eff_std": float(eta[late].std()) if late.any() else math.nan,
+                "eta_eff_sem": float(eta[late].std() / math.sqrt(max(span, 1.0)))
+                if late.any()
+                else math.nan,
+                "N1_mean": float(np.mean(np.array(b["N1"])[late])) if late.any() else math.nan,
+                "closest_gap": closest["gap"],
+                "closest_gap_cells": closest["gap"] / shear_frame.fluid_cell(p),
+                "seconds_per_step": float(s["timings"].get("total_s", 0.0)) / max(s["steps"], 1),
+                "id": c.id,
+            }
+        )
+    frames = []
+    for side in sorted({r["L"] for r in rows}):
+        mine = [r for r in rows if r["L"] == side and r["converged"]]
+        e = np.array([r["eta_eff_mean"] for r in mine])
+        n1 = np.array([r["N1_mean"] for r in mine])
+        std = float(e.std(ddof=1)) if e.size > 1 else math.nan
+        frames.append(
+            {
+                "L": side,
+                "N": mine[0]["N"] if mine else None,
+                "seeds": len(mine),
+                "eta_eff_mean": float(e.mean()) if e.size else math.nan,
+                "eta_eff_seed_std": std,
+                "eta_eff_sem": std / math.sqrt(e.size) if e.size > 1 else math.nan,
+                "N1_mean": float(n1.mean()) if n1.size else math.nan,
+            }
+        )
+    return {
+        "rows": rows,
+        "frames": frames,
+        "mean_from_t": cases[0].info["start"],
+        "phi": cases[0].info["phi"],
+        # a run stops (exit 3) on an overlap: every run converged means none overlapped
+        "all_converged": bool(all(r["converged"] for r in rows)),
+    }
 
 
 # -- figures -----------------------------------------------------------------------------
@@ -337,6 +452,39 @@ def draw(record: dict, cases: list[Case], summaries: dict[str, dict]) -> dict[st
             ax.set_yticks([])
         fig.tight_layout()
         out["suspension_multi.png"] = _png(fig)
+    if "frame" in record:
+        f = record["frame"]
+        fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4), gridspec_kw={"width_ratios": [2, 1]})
+        sides = sorted({r["L"] for r in f["rows"]})
+        colours = dict(zip(sides, plt.cm.viridis(np.linspace(0, 0.85, len(sides))), strict=True))
+        for r in f["rows"]:
+            b = summaries[r["id"]]["bulk"]
+            label = f"L = {r['L']:g} (N = {r['N']})" if r["seed"] == 0 else None
+            ax.plot(b["t"], b["eta_eff"], color=colours[r["L"]], lw=0.8, label=label)
+        ax.axvline(f["mean_from_t"], color="k", lw=0.5, ls=":")
+        ax.set_xlabel("gamma t")
+        ax.set_ylabel("eta_eff / eta")
+        ax.set_title(f"phi = {f['phi']:g}, every seed and frame (the same disks and cells)")
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+        for r in f["rows"]:
+            bx.plot(1.0 / r["N"], r["eta_eff_mean"], "o", color=colours[r["L"]], ms=4, alpha=0.6)
+        g = f["frames"]
+        bx.errorbar(
+            [1.0 / m["N"] for m in g],
+            [m["eta_eff_mean"] for m in g],
+            yerr=np.nan_to_num([m["eta_eff_sem"] for m in g]),
+            fmt="ks-",
+            capsize=3,
+            label="mean over seeds (standard error)",
+        )
+        bx.set_xlabel("1 / N (N disks in the L x L frame)")
+        bx.set_ylabel(f"mean eta_eff / eta, gamma t >= {f['mean_from_t']:g}")
+        bx.set_xlim(left=0)
+        bx.legend(fontsize=8)
+        bx.grid(alpha=0.3)
+        fig.tight_layout()
+        out["suspension_frame.png"] = _png(fig)
     return out
 
 
@@ -344,6 +492,19 @@ def draw(record: dict, cases: list[Case], summaries: dict[str, dict]) -> dict[st
 TABLES = {
     "dilute": ["phi_nominal", "phi", "eta_eff", "intrinsic", "N1"],
     "ca": ["Ca", "phi", "eta_eff", "eta_eff_dilute_theory", "eta_eff_range", "N1", "D", "t_end"],
+    "frame": [
+        "L",
+        "N",
+        "seed",
+        "fluid",
+        "phi_meshed",
+        "t_reached",
+        "eta_eff_mean",
+        "eta_eff_std",
+        "eta_eff_sem",
+        "N1_mean",
+        "closest_gap_cells",
+    ],
 }
 
 
@@ -374,6 +535,8 @@ def run_suspension_study(
     comm.Barrier()
     summaries, rows = {}, []
     for k, case in enumerate(cases, start=1):
+        if case.id in summaries:  # a case of two parts (the unit frame's seed 0)
+            continue
         logger.info("study suspension: case %d of %d, %s", k, len(cases), case.id)
         summary, reused = _run_or_load(case, outdir / "cases" / case.id, comm)
         summaries[case.id] = summary

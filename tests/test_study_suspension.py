@@ -5,7 +5,9 @@ References: the 2D dilute limit of rigid disks, ``eta_eff / eta = 1 + 2 phi``
 deform and align with the flow, so the effective viscosity falls with Ca;
 the repulsion keeps the particles apart. Measured (quick, serial): slope 1.985
 through the origin on 32 x 32 (phi = 0.019, 0.049); eta_eff 1.065 at Ca = 0.05,
-1.027 at Ca = 0.2 (16 x 16, t = 0.2); 4 disks at phi = 0.2, closest gap 0.098.
+1.027 at Ca = 0.2 (16 x 16, t = 0.2); 4 disks at phi = 0.2, closest gap 0.098;
+frame part, 4 disks in the unit frame (seeds 0, 1) and 9 in the 1.5 x 1.5 frame: mean
+eta_eff 1.556 and 1.589.
 """
 
 import itertools
@@ -30,8 +32,17 @@ def test_quick_suspension_study(tempdir):
     assert multi["converged"] and multi["t_reached"] == pytest.approx(0.2)
     assert multi["closest_gap"] > 0.0
     assert multi["eta_eff_mean"] > 1.0 + 2 * 0.2  # above the dilute limit at phi = 0.2
+    frame = record["frame"]
+    assert frame["all_converged"]
+    assert [(m["L"], m["N"], m["seeds"]) for m in frame["frames"]] == [(1.0, 4, 2), (1.5, 9, 1)]
+    assert all(m["eta_eff_mean"] > 1.0 + 2 * 0.2 for m in frame["frames"])
+    # the unit frame's seed 0 is the multi part's run, not a second one
+    unit0 = next(r for r in frame["rows"] if r["L"] == 1.0 and r["seed"] == 0)
+    assert unit0["eta_eff_mean"] == multi["eta_eff_mean"]
+    assert len({r["id"] for r in record["cases"]}) == len(record["cases"])
     if MPI.COMM_WORLD.rank == 0:
-        for name in ("dilute.png", "ca.png", "multi.png", "dilute.csv", "ca.csv"):
+        names = ("dilute.png", "ca.png", "multi.png", "frame.png", "dilute.csv", "ca.csv")
+        for name in (*names, "frame.csv"):
             assert (out / f"suspension_{name}").stat().st_size > 0
     # a second call reads every case back
     assert main(args) == 0
