@@ -15,7 +15,7 @@ both also in process time (the slowest process), which the other sessions of
 a shared machine disturb less than the wall time.
 
     .venv/bin/python benchmarks/suspension.py [--fluid 128x128] [--steps 10] \\
-        [--sliding-pairing mortar] [--frozen-shift] [--green-cost]
+        [--sliding-pairing mortar] [--solver reuse] [--frozen-shift] [--green-cost]
 
 Two diagnostics of the route "a shift-independent factorisation, the sliding
 constraint by multipliers" (benchmarks/README.md): ``--frozen-shift`` holds
@@ -59,7 +59,14 @@ from fsi_dlm.timing import Timings
 HERE = Path(__file__).resolve().parent
 
 
-def run(fluid: str, steps: int, pairing: str, frozen: bool = False, green: bool = False) -> dict:
+def run(
+    fluid: str,
+    steps: int,
+    pairing: str,
+    frozen: bool = False,
+    green: bool = False,
+    solver: str = "reuse",
+) -> dict:
     """One case: the step times, the solver's counts and the floor (and the diagnostics)."""
     comm = MPI.COMM_WORLD
     cells = tuple(int(v) for v in fluid.split("x"))
@@ -73,6 +80,7 @@ def run(fluid: str, steps: int, pairing: str, frozen: bool = False, green: bool 
         dt=0.02,
         t_end=steps * 0.02,
         sliding_pairing=pairing,
+        solver=solver,
     ).validate()
     timings = Timings()
     s = DLMSolver(p, comm, timings=timings)
@@ -99,6 +107,7 @@ def run(fluid: str, steps: int, pairing: str, frozen: bool = False, green: bool 
     rec = {
         "fluid": fluid,
         "sliding_pairing": pairing,
+        "solver": solver,
         "processes": comm.size,
         "unknowns": s.linear.layout.size[1],
         "steps": result.steps,
@@ -111,6 +120,12 @@ def run(fluid: str, steps: int, pairing: str, frozen: bool = False, green: bool 
         # the same in process time (less sensitive to the other sessions on a shared machine)
         "floor_process_s": floor_process,
         "ratio_process": float(comm.allreduce(cpu_s.mean(), op=MPI.MAX) / floor_process),
+        # what a step costs besides its factorisations: the least any scheme that keeps the
+        # rest of the step (coupling, pairing, tangents, Newton's solves) and never
+        # refactorised could reach
+        "mean_step_without_factorisation_s": float(
+            step_s.mean() - timings.as_dict().get("factorisation", 0.0) / max(result.steps, 1)
+        ),
         "factorisations": s.factorisations,
         "krylov_iterations": s.krylov_iterations,
         "newton_iterations": s.newton_iterations,
@@ -195,17 +210,31 @@ def main() -> None:
     parser.add_argument("--fluid", default="128x128")
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--sliding-pairing", default="mortar", choices=("mortar", "nodal"))
+    parser.add_argument("--solver", default="reuse", choices=("reuse", "blr", "lu"))
     parser.add_argument("--frozen-shift", action="store_true", help="diagnostic (see above)")
     parser.add_argument("--green-cost", action="store_true", help="diagnostic (see above)")
     parser.add_argument("--output", type=Path, default=HERE / "suspension_results.json")
     args = parser.parse_args()
-    rec = run(args.fluid, args.steps, args.sliding_pairing, args.frozen_shift, args.green_cost)
+    rec = run(
+        args.fluid,
+        args.steps,
+        args.sliding_pairing,
+        args.frozen_shift,
+        args.green_cost,
+        args.solver,
+    )
     if MPI.COMM_WORLD.rank != 0:
         return
     old = json.loads(args.output.read_text()) if args.output.exists() else []
 
     def key(r: dict) -> tuple:
-        return (r["fluid"], r["sliding_pairing"], r.get("processes", 1), r.get("frozen_shift"))
+        return (
+            r["fluid"],
+            r["sliding_pairing"],
+            r.get("solver", "reuse"),
+            r.get("processes", 1),
+            r.get("frozen_shift"),
+        )
 
     old = [r for r in old if key(r) != key(rec)]
     args.output.write_text(json.dumps([*old, rec], indent=1) + "\n")
