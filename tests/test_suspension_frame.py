@@ -147,3 +147,36 @@ def test_suspension_resume(tempdir):
     assert np.abs(c1 - c2).max() < 1e-10
     e1, e2 = whole["bulk"]["eta_eff"], again["bulk"]["eta_eff"]
     assert len(e2) == 3 and np.allclose(e1, e2, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("nodes", ["eccentric", "arc"])
+def test_frame_ellipse_node_spacing(nodes):
+    """An ellipse in the frame is meshed as in ``shear-particle``: boundary nodes evenly in
+    the eccentric angle by default, so its second moments keep the axes ratio exactly
+    (tests/test_shapes.py; the arc-length spacing blunts the ends: -1 % at aspect 3)."""
+    import ufl
+    from dolfinx import fem
+
+    kw = {} if nodes == "eccentric" else {"solid_nodes": "arc"}
+    # solid_h: that of tests/test_shapes.py, where gmsh spaces the nodes as asked (on much
+    # coarser meshes it spaces them only roughly so)
+    p = Parameters(
+        problem="shear-frame",
+        particles=1,
+        shape="ellipse",
+        aspect=3.0,
+        radius=0.15,
+        solid_h=0.0234375,
+        **kw,
+    ).validate()
+    shape = shear_frame.shape(p)
+    assert shape.nodes == nodes
+    sm = shape.mesh(MPI.COMM_WORLD)
+    x = ufl.SpatialCoordinate(sm.mesh)  # the ellipse at the centre, its major axis along x
+    dx = ufl.dx(domain=sm.mesh, metadata={"quadrature_degree": 4})
+    m = [MPI.COMM_WORLD.allreduce(fem.assemble_scalar(fem.form(f * f * dx))) for f in x]
+    ratio = float(np.sqrt(m[0] / m[1]))
+    if nodes == "eccentric":
+        assert ratio == pytest.approx(3.0, rel=1e-10)
+    else:
+        assert abs(ratio / 3.0 - 1.0) > 5e-3

@@ -61,6 +61,7 @@ from fsi_dlm.problem import (
     side,
     solid,
 )
+from fsi_dlm.problems.shear_particle import SOLID_NODES
 
 NAME = "shear-frame"
 DESCRIPTION = "a sliding bi-periodic (Lees-Edwards) frame in simple shear, a particle optional"
@@ -98,6 +99,7 @@ PARAMETERS = [
     ),
     Param("aspect", 2.0, "ellipse: semi-major over semi-minor axis (>= 1)"),
     Param("angle", 0.0, "initial angle of the major axis from the x axis (radians)", kind="float"),
+    SOLID_NODES,
     Param("center_x", 0.0, "x of the particle's centre (in the frame)", kind="float"),
     Param("center_y", 0.0, "y of the particle's centre (in the frame)", kind="float"),
     Param("solid_h", None, "solid mesh size (default 1.5 fluid cells)"),
@@ -191,7 +193,7 @@ def shape(p, center=None, name: str = "particle"):
     a = radius(p)
     if p.shape == "disk":
         return shapes.Disk(c, a, h, name=name)
-    return shapes.Ellipse(c, a, a / p.aspect, p.angle, h, name=name)
+    return shapes.Ellipse(c, a, a / p.aspect, p.angle, h, name=name, nodes=p.solid_nodes)
 
 
 def names(p) -> list[str]:

@@ -33,6 +33,16 @@ DESCRIPTION = "a free elastic disk or ellipse in simple shear between moving wal
 #: The engine's defaults for this problem: physical time, a step of 1/50 of the shear time.
 ENGINE_DEFAULTS = {"dt": 0.02, "t_end": 5.0}
 
+#: How an ellipse's boundary nodes are spaced (shared with ``shear-frame``).
+SOLID_NODES = Param(
+    "solid_nodes",
+    "eccentric",
+    "ellipse: its boundary nodes evenly spaced in the eccentric angle (the affine image "
+    "of a regular polygon: the exact second moments' aspect) or in arc length",
+    kind="choice",
+    choices=("eccentric", "arc"),
+)
+
 PARAMETERS = [
     Param("box", "2x1", "box size LxH, centred at the origin", kind="size"),
     Param("fluid", "64x32", "fluid mesh NXxNY", kind="mesh"),
@@ -42,14 +52,7 @@ PARAMETERS = [
     Param("aspect", 2.0, "ellipse: semi-major over semi-minor axis (>= 1)"),
     Param("angle", 0.0, "initial angle of the major axis from the x axis (radians)", kind="float"),
     Param("solid_h", None, "solid mesh size (default 1.5 fluid cells)"),
-    Param(
-        "solid_nodes",
-        "eccentric",
-        "ellipse: its boundary nodes evenly spaced in the eccentric angle (the affine image "
-        "of a regular polygon: the exact second moments' aspect) or in arc length",
-        kind="choice",
-        choices=("eccentric", "arc"),
-    ),
+    SOLID_NODES,
     Param("E", 3.0e3, "Young's modulus (mu = E/3; Ca = eta gamma / mu)"),
     Param("eta", 1.0, "fluid viscosity"),
     Param(
