@@ -312,12 +312,12 @@ def _frame_record(cases: list[Case], summaries: dict[str, dict]) -> dict[str, An
                 / (p.frame[0] * p.frame[1]),
                 "t_reached": float(t[-1]) if t.size else 0.0,
                 "converged": bool(s["converged"]),
-                "eta_eff_mean": float(eta[late].mean()) if late.any() else math.nan,
-                "eta_eff_std": float(eta[late].std()) if late.any() else math.nan,
+                "eta_eff_mean": float(eta[late].mean()) if late.any() else None,
+                "eta_eff_std": float(eta[late].std()) if late.any() else None,
                 "eta_eff_sem": float(eta[late].std() / math.sqrt(max(span, 1.0)))
                 if late.any()
-                else math.nan,
-                "N1_mean": float(np.mean(np.array(b["N1"])[late])) if late.any() else math.nan,
+                else None,
+                "N1_mean": float(np.mean(np.array(b["N1"])[late])) if late.any() else None,
                 "closest_gap": closest["gap"],
                 "closest_gap_cells": closest["gap"] / shear_frame.fluid_cell(p),
                 "seconds_per_step": float(s["timings"].get("total_s", 0.0)) / max(s["steps"], 1),
@@ -326,19 +326,21 @@ def _frame_record(cases: list[Case], summaries: dict[str, dict]) -> dict[str, An
         )
     frames = []
     for side in sorted({r["L"] for r in rows}):
-        mine = [r for r in rows if r["L"] == side and r["converged"]]
+        mine = [
+            r for r in rows if r["L"] == side and r["converged"] and r["eta_eff_mean"] is not None
+        ]
         e = np.array([r["eta_eff_mean"] for r in mine])
         n1 = np.array([r["N1_mean"] for r in mine])
-        std = float(e.std(ddof=1)) if e.size > 1 else math.nan
+        std = float(e.std(ddof=1)) if e.size > 1 else None
         frames.append(
             {
                 "L": side,
                 "N": mine[0]["N"] if mine else None,
                 "seeds": len(mine),
-                "eta_eff_mean": float(e.mean()) if e.size else math.nan,
+                "eta_eff_mean": float(e.mean()) if e.size else None,
                 "eta_eff_seed_std": std,
-                "eta_eff_sem": std / math.sqrt(e.size) if e.size > 1 else math.nan,
-                "N1_mean": float(n1.mean()) if n1.size else math.nan,
+                "eta_eff_sem": std / math.sqrt(e.size) if e.size > 1 else None,
+                "N1_mean": float(n1.mean()) if n1.size else None,
             }
         )
     return {
@@ -468,12 +470,15 @@ def draw(record: dict, cases: list[Case], summaries: dict[str, dict]) -> dict[st
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
         for r in f["rows"]:
-            bx.plot(1.0 / r["N"], r["eta_eff_mean"], "o", color=colours[r["L"]], ms=4, alpha=0.6)
-        g = f["frames"]
+            if r["eta_eff_mean"] is not None:
+                bx.plot(
+                    1.0 / r["N"], r["eta_eff_mean"], "o", color=colours[r["L"]], ms=4, alpha=0.6
+                )
+        g = [m for m in f["frames"] if m["eta_eff_mean"] is not None]
         bx.errorbar(
             [1.0 / m["N"] for m in g],
             [m["eta_eff_mean"] for m in g],
-            yerr=np.nan_to_num([m["eta_eff_sem"] for m in g]),
+            yerr=[m["eta_eff_sem"] or 0.0 for m in g],
             fmt="ks-",
             capsize=3,
             label="mean over seeds (standard error)",

@@ -36,6 +36,9 @@ def test_quick_suspension_study(tempdir):
     assert frame["all_converged"]
     assert [(m["L"], m["N"], m["seeds"]) for m in frame["frames"]] == [(1.0, 4, 2), (1.5, 9, 1)]
     assert all(m["eta_eff_mean"] > 1.0 + 2 * 0.2 for m in frame["frames"])
+    # one seed has no spread: null in the record (strict JSON), not NaN
+    assert frame["frames"][0]["eta_eff_sem"] > 0.0 and frame["frames"][1]["eta_eff_sem"] is None
+    assert "NaN" not in (out / "suspension.json").read_text()
     # the unit frame's seed 0 is the multi part's run, not a second one
     unit0 = next(r for r in frame["rows"] if r["L"] == 1.0 and r["seed"] == 0)
     assert unit0["eta_eff_mean"] == multi["eta_eff_mean"]
