@@ -24,7 +24,10 @@ continued from their checkpoint when interrupted, as in ``study particle``):
             ``L x L`` frames on the same cells (``64 L`` a side), several seeds each
             (the unit frame's seed 0 is the ``multi`` case): each run's mean
             ``eta_eff`` after ``gamma t = 2``, and per frame the mean over the seeds
-            with its standard error.
+            with its standard error;
+``mesh``    the ``multi`` case's first steps (the same random configuration) on finer
+            and finer cells: ``eta_eff`` at ``t = 0.1`` against the mesh, also per unit
+            meshed area fraction (the disks' polygons grow with the mesh).
 
 ``--quick`` runs tiny versions (coarse meshes, a few steps) for a test. Writes
 ``DIR/suspension.json`` (every number), ``suspension_*.csv`` and the figures
@@ -53,7 +56,7 @@ __all__ = ["PARTS", "SIZES", "analyse", "main", "plan", "run_suspension_study"]
 
 logger = logging.getLogger(__name__)
 
-PARTS = ("dilute", "ca", "multi", "frame")
+PARTS = ("dilute", "ca", "multi", "frame", "mesh")
 FRAME = "shear-frame"
 STIFF_E = 3.0e5  # Ca = 1e-5: rigid to the bulk stress's accuracy
 MULTI_E = 3.0e3  # Ca = 1e-3
@@ -75,14 +78,31 @@ SIZES = {
             2.0,
             ((0.5, (0, 1, 2)), (0.75, (0, 1, 2)), (1.0, (0, 1, 2)), (1.25, (0, 1, 2))),
         ),
+        # mesh: (meshes, t_end) for the multi part's disks (seed 0), a few steps
+        "mesh": (("32x32", "48x48", "64x64", "96x96", "128x128"), 0.1),
     },
     True: {
         "dilute": ("32x32", (0.02, 0.05), 0.02, 0.04),
         "ca": ("16x16", 0.05, (0.05, 0.2), 0.05, (0.2, 0.2), 0.1),
         "multi": ("16x16", 4, 0.2, 0.05, 0.2, 0.1),
         "frame": (0.2, 16, 0.05, 0.2, 0.1, ((1.0, (0, 1)), (1.5, (0,)))),
+        "mesh": (("16x16", "24x24"), 0.1),
     },
 }
+
+
+def _many(mesh: str, n: int, phi: float, seed: int, dt: float, t_end: float) -> dict:
+    """The values of a run with ``n`` nearly rigid disks (Ca = 1e-3) at random positions."""
+    return {
+        "problem": FRAME,
+        "fluid": mesh,
+        "particles": n,
+        "area_fraction": phi,
+        "seed": seed,
+        "E": MULTI_E,
+        "dt": dt,
+        "t_end": t_end,
+    }
 
 
 def plan(quick: bool, parts: list[str] | None = None) -> list[Case]:
@@ -119,16 +139,7 @@ def plan(quick: bool, parts: list[str] | None = None) -> list[Case]:
             cases.append(Case(f"ca-Ca{ca:g}-phi{phi:g}-F{mesh}", "ca", v, info))
     if "multi" in parts:
         mesh, n, phi, dt, t_end, start = z["multi"]
-        v = {
-            "problem": FRAME,
-            "fluid": mesh,
-            "particles": n,
-            "area_fraction": phi,
-            "seed": 0,
-            "E": MULTI_E,
-            "dt": dt,
-            "t_end": t_end,
-        }
+        v = _many(mesh, n, phi, 0, dt, t_end)
         info = {"N": n, "phi": phi, "start": start}
         cases.append(Case(f"multi-N{n}-phi{phi:g}-F{mesh}", "multi", v, info))
     if "frame" in parts:
@@ -139,17 +150,7 @@ def plan(quick: bool, parts: list[str] | None = None) -> list[Case]:
             cells = round(per_unit * side)
             mesh = f"{cells}x{cells}"
             for seed in seeds:
-                v = {
-                    "problem": FRAME,
-                    "frame": f"{side:g}x{side:g}",
-                    "fluid": mesh,
-                    "particles": n,
-                    "area_fraction": phi,
-                    "seed": seed,
-                    "E": MULTI_E,
-                    "dt": dt,
-                    "t_end": t_end,
-                }
+                v = {"frame": f"{side:g}x{side:g}", **_many(mesh, n, phi, seed, dt, t_end)}
                 # the unit frame's seed 0 is the multi part's case (one run for both)
                 name = (
                     f"multi-N{n}-phi{phi:g}-F{mesh}"
@@ -158,6 +159,13 @@ def plan(quick: bool, parts: list[str] | None = None) -> list[Case]:
                 )
                 info = {"L": side, "N": n, "seed": seed, "phi": phi, "start": start}
                 cases.append(Case(name, "frame", v, info))
+    if "mesh" in parts:
+        meshes, t_end = z["mesh"]
+        _, n, phi, dt, _, _ = z["multi"]
+        for mesh in meshes:
+            v = _many(mesh, n, phi, 0, dt, t_end)
+            info = {"N": n, "phi": phi}
+            cases.append(Case(f"mesh-N{n}-phi{phi:g}-F{mesh}-t{t_end:g}", "mesh", v, info))
     return cases
 
 
@@ -279,6 +287,33 @@ def analyse(cases: list[Case], summaries: dict[str, dict]) -> dict[str, Any]:
     frame = [c for c in cases if c.group == "frame"]
     if frame:
         record["frame"] = _frame_record(frame, summaries)
+    mesh = [c for c in cases if c.group == "mesh"]
+    if mesh:
+        rows = []
+        for c in mesh:
+            s = summaries[c.id]
+            p = Parameters.from_dict(c.values, source=c.id)
+            phi = float(sum(r["area"][0] for r in s["particles"])) / (p.frame[0] * p.frame[1])
+            eta = s["bulk"]["eta_eff"][-1]
+            rows.append(
+                {
+                    "fluid": c.values["fluid"],
+                    "h": shear_frame.fluid_cell(p),
+                    "cells_per_radius": shear_frame.radius(p) / shear_frame.fluid_cell(p),
+                    "phi_meshed": phi,
+                    "t": s["bulk"]["t"][-1],
+                    "eta_eff": eta,
+                    # per unit meshed area: the polygons' area grows with the mesh
+                    "eta_eff_minus_1_per_phi": (eta - 1.0) / phi,
+                }
+            )
+        finest = rows[-1]
+        for r in rows:
+            r["change_to_finest"] = r["eta_eff"] - finest["eta_eff"]
+            r["change_to_finest_per_phi"] = (
+                r["eta_eff_minus_1_per_phi"] - finest["eta_eff_minus_1_per_phi"]
+            )
+        record["mesh"] = {"rows": rows, "N": mesh[0].info["N"], "seed": 0}
     return record
 
 
@@ -490,6 +525,20 @@ def draw(record: dict, cases: list[Case], summaries: dict[str, dict]) -> dict[st
         bx.grid(alpha=0.3)
         fig.tight_layout()
         out["suspension_frame.png"] = _png(fig)
+    if "mesh" in record:
+        rows = record["mesh"]["rows"]
+        k = [r["cells_per_radius"] for r in rows]
+        fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 3.8))
+        ax.plot(k, [r["eta_eff"] for r in rows], "o-")
+        ax.set_ylabel(f"eta_eff / eta at gamma t = {rows[0]['t']:g}")
+        bx.plot(k, [r["eta_eff_minus_1_per_phi"] for r in rows], "s-")
+        bx.set_ylabel("(eta_eff / eta - 1) / phi (meshed)")
+        for a in (ax, bx):
+            a.set_xlabel("disk radius in fluid cells")
+            a.grid(alpha=0.3)
+        ax.set_title(f"{record['mesh']['N']} disks, seed 0: the same configuration")
+        fig.tight_layout()
+        out["suspension_mesh.png"] = _png(fig)
     return out
 
 
@@ -497,6 +546,16 @@ def draw(record: dict, cases: list[Case], summaries: dict[str, dict]) -> dict[st
 TABLES = {
     "dilute": ["phi_nominal", "phi", "eta_eff", "intrinsic", "N1"],
     "ca": ["Ca", "phi", "eta_eff", "eta_eff_dilute_theory", "eta_eff_range", "N1", "D", "t_end"],
+    "mesh": [
+        "fluid",
+        "cells_per_radius",
+        "phi_meshed",
+        "t",
+        "eta_eff",
+        "eta_eff_minus_1_per_phi",
+        "change_to_finest",
+        "change_to_finest_per_phi",
+    ],
     "frame": [
         "L",
         "N",

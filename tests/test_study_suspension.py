@@ -43,9 +43,15 @@ def test_quick_suspension_study(tempdir):
     unit0 = next(r for r in frame["rows"] if r["L"] == 1.0 and r["seed"] == 0)
     assert unit0["eta_eff_mean"] == multi["eta_eff_mean"]
     assert len({r["id"] for r in record["cases"]}) == len(record["cases"])
+    mesh = record["mesh"]["rows"]
+    assert [r["fluid"] for r in mesh] == ["16x16", "24x24"]
+    # the same disks on finer cells: finer polygons, closer to the nominal area fraction
+    assert mesh[0]["phi_meshed"] < mesh[1]["phi_meshed"] < 0.2
+    assert all(r["eta_eff"] > 1.0 + 2 * r["phi_meshed"] for r in mesh)
+    assert mesh[1]["change_to_finest"] == 0.0
     if MPI.COMM_WORLD.rank == 0:
-        names = ("dilute.png", "ca.png", "multi.png", "frame.png", "dilute.csv", "ca.csv")
-        for name in (*names, "frame.csv"):
+        names = ("dilute.png", "ca.png", "multi.png", "frame.png", "mesh.png", "dilute.csv")
+        for name in (*names, "ca.csv", "frame.csv", "mesh.csv"):
             assert (out / f"suspension_{name}").stat().st_size > 0
     # a second call reads every case back
     assert main(args) == 0
