@@ -165,7 +165,7 @@ class DLMSolver:
         self.newton_iterations = 0
         self.schur = None  # a fsi_dlm.schur.FluidSchur in physical time, where eligible
         self._fluid_factorisations = 0  # the Schur path's
-        self._last_increments = None  # (dt, {solid: du}) of the last Schur-path step
+        self._last_increments = None  # (dt, {solid: du}) of the last physical-time step
         #: The Oldroyd-B polymer stress (:class:`fsi_dlm.polymer.PolymerStress`) of a problem
         #: run with ``fluid_model = oldroyd-b``, else None (Newtonian).
         from fsi_dlm.polymer import attach
@@ -495,14 +495,24 @@ class DLMSolver:
         lin = self.linear
         lin.set_fixed(self._key(steady), self._fixed_blocks(steady))
         nonlinear = [(i, s) for i, s in enumerate(self.solids) if s.nonlinear is not None]
-        for _, s in nonlinear:
+        last = None if steady else self._last_increments
+        for i, s in nonlinear:
             s.nonlinear.start(steady)
+            # Newton starts from the last step's increment scaled to this step (it predicts
+            # the disks' rotation; from zero a step takes one more iterate and twice the
+            # Krylov iterations). A resumed run's first step starts from zero: the same
+            # converged step to round-off (4.5e-14 in theta, shear-particle 24x12)
+            if last is not None and i in last[1]:
+                s.du.x.array[:] = last[1][i] * (s.dt / last[0])
         base_rtol, rtol, close = lin.rtol, lin.rtol, False
         for iterate in range(NEWTON_MAX_ITERATIONS):
             self._assemble_iterate(nonlinear, steady)
             previous = lin.x.copy() if nonlinear else None
             if nonlinear:  # inexact Newton: loose first solves, the last one to the loop's rtol
-                rtol = base_rtol if close else max(base_rtol, NEWTON_KRYLOV_RTOL ** (iterate + 1))
+                loose = NEWTON_KRYLOV_RTOL ** (iterate + 1)
+                # (1e-3 ** 4 is 1.0000000000000002e-12: compare with a margin, or the solve
+                # that reaches the loop's 1e-12 would not count as one)
+                rtol = base_rtol if close or loose <= base_rtol * (1 + 1e-9) else loose
                 lin.ksp.setTolerances(rtol=rtol)
             reason = lin.solve(guess_ratio, extrapolate=iterate == 0)
             if reason < 0:
@@ -531,6 +541,11 @@ class DLMSolver:
                 f"Newton's method did not converge in {NEWTON_MAX_ITERATIONS} iterations (last "
                 f"relative change {change / size:.2e}): the step is too large for the solid's "
                 "deformation; use a smaller --dt"
+            )
+        if not steady:
+            self._last_increments = (
+                self.solids[0].dt,
+                {i: s.du.x.array.copy() for i, s in nonlinear},
             )
         self._check_inverted(nonlinear, steady)
 
