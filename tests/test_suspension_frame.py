@@ -180,3 +180,29 @@ def test_frame_ellipse_node_spacing(nodes):
         assert ratio == pytest.approx(3.0, rel=1e-10)
     else:
         assert abs(ratio / 3.0 - 1.0) > 5e-3
+
+
+def test_newton_steps_start_from_the_last_increments():
+    """Four nearly rigid disks (Ca = 1e-3) on the Krylov path, 6 steps: after the first step,
+    Newton's iteration starts from the last step's increments and stops at its fourth solve
+    (measured 25 Newton solves, 39 Krylov iterations). From zero increments, or with the
+    schedule's fourth solve (rtol 1e-3 ** 4 = 1.0000000000000002e-12) not counted as one at
+    the loop's 1e-12, it took 30 and 72."""
+    p = Parameters(
+        problem="shear-frame",
+        particles=4,
+        area_fraction=0.2,
+        seed=0,
+        fluid=(16, 16),
+        E=3e3,
+        dt=0.05,
+        t_end=0.3,
+    ).validate()
+    s = DLMSolver(p, MPI.COMM_WORLD)
+    try:
+        result = s.run()
+        assert result.converged and result.steps == 6 and s.schur is None
+        assert s.newton_iterations <= 5 + 4 * (result.steps - 1)
+        assert s.krylov_iterations < 55
+    finally:
+        s.close()
