@@ -151,7 +151,7 @@ def green_cost(s: DLMSolver) -> dict:
     from petsc4py import PETSc
 
     from fsi_dlm import schur
-    from fsi_dlm.linear_system import SOLVER_OPTIONS, scoped_options
+    from fsi_dlm.linear_system import fresh_lu
 
     if s.comm.size != 1:
         raise SystemExit("--green-cost: serial only")
@@ -162,15 +162,7 @@ def green_cost(s: DLMSolver) -> dict:
     rows = np.flatnonzero((np.abs(y - y.min()) < tol) | (np.abs(y - y.max()) < tol))
     dofs = np.sort(lin.layout.flat_index(0, rows.astype(np.int64)))
     A = lin.assembled()
-    ksp = PETSc.KSP().create(s.comm)
-    prefix = "fsi_dlm_green_"
-    ksp.setOptionsPrefix(prefix)
-    with scoped_options(prefix, SOLVER_OPTIONS["lu"]):
-        ksp.setFromOptions()
-        ksp.setOperators(A)
-        t0 = time.perf_counter()
-        ksp.setUp()
-        fact = time.perf_counter() - t0
+    ksp, fact = fresh_lu(A, s.comm, "fsi_dlm_green_")
     F = ksp.getPC().getFactorMatrix()
     n = A.getSize()[0]
     t0 = time.perf_counter()

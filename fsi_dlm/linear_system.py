@@ -46,6 +46,7 @@ __all__ = [
     "BlockSystem",
     "FlatLayout",
     "SumOperator",
+    "fresh_lu",
     "scoped_options",
 ]
 
@@ -102,6 +103,28 @@ def scoped_options(prefix: str, options: dict[str, object]) -> Iterator[None]:
     finally:
         for name in added:
             db.delValue(name)
+
+
+def fresh_lu(A: PETSc.Mat, comm: MPI.Comm, prefix: str) -> tuple[PETSc.KSP, float]:
+    """A new direct solver of ``A`` (the ``lu`` strategy's MUMPS options under ``prefix``).
+
+    Returns:
+        The factorised KSP (the caller destroys it) and this process's seconds for the
+        factorisation (``setUp``, timed after a barrier).
+
+    Note:
+        Collective.
+    """
+    ksp = PETSc.KSP().create(comm)
+    ksp.setOptionsPrefix(prefix)
+    with scoped_options(prefix, SOLVER_OPTIONS["lu"]):
+        ksp.setFromOptions()
+        ksp.setOperators(A)
+        comm.Barrier()
+        t0 = time.perf_counter()
+        ksp.setUp()
+        seconds = time.perf_counter() - t0
+    return ksp, seconds
 
 
 def _same_indices(old: tuple | None, new: tuple) -> bool:
@@ -474,20 +497,12 @@ class BlockSystem:
         """
         A = self.assembled()
         x = A.createVecRight()
-        ksp = PETSc.KSP().create(self.comm)
-        prefix = "fsi_dlm_baseline_"
-        ksp.setOptionsPrefix(prefix)
-        with scoped_options(prefix, SOLVER_OPTIONS["lu"]):
-            ksp.setFromOptions()
-            ksp.setOperators(A)
-            self.comm.Barrier()
-            t0 = time.perf_counter()
-            ksp.setUp()
-            t1 = time.perf_counter()
+        ksp, factor_s = fresh_lu(A, self.comm, "fsi_dlm_baseline_")
+        t1 = time.perf_counter()
         ksp.solve(self.b, x)
         t2 = time.perf_counter()
         times = (
-            self.comm.allreduce(t1 - t0, op=MPI.MAX),
+            self.comm.allreduce(factor_s, op=MPI.MAX),
             self.comm.allreduce(t2 - t1, op=MPI.MAX),
         )
         for obj in (ksp, x, A):

@@ -495,15 +495,7 @@ class DLMSolver:
         lin = self.linear
         lin.set_fixed(self._key(steady), self._fixed_blocks(steady))
         nonlinear = [(i, s) for i, s in enumerate(self.solids) if s.nonlinear is not None]
-        last = None if steady else self._last_increments
-        for i, s in nonlinear:
-            s.nonlinear.start(steady)
-            # Newton starts from the last step's increment scaled to this step (it predicts
-            # the disks' rotation; from zero a step takes one more iterate and twice the
-            # Krylov iterations). A resumed run's first step starts from zero: the same
-            # converged step to round-off (4.5e-14 in theta, shear-particle 24x12)
-            if last is not None and i in last[1]:
-                s.du.x.array[:] = last[1][i] * (s.dt / last[0])
+        self._start_newton(nonlinear, steady)
         base_rtol, rtol, close = lin.rtol, lin.rtol, False
         for iterate in range(NEWTON_MAX_ITERATIONS):
             self._assemble_iterate(nonlinear, steady)
@@ -543,11 +535,31 @@ class DLMSolver:
                 "deformation; use a smaller --dt"
             )
         if not steady:
+            self._keep_increments(nonlinear)
+        self._check_inverted(nonlinear, steady)
+
+    def _start_newton(self, nonlinear: list, steady: bool) -> None:
+        """Begin the nonlinear solids' Newton iteration of a step.
+
+        In physical time it starts from the last step's increments scaled to this
+        step (they predict the disks' rotation; from zero a step takes one more
+        iterate and twice the Krylov iterations). A resumed run's first step starts
+        from zero: the same converged step to round-off (4.5e-14 in theta,
+        shear-particle 24x12).
+        """
+        last = None if steady else self._last_increments
+        for i, s in nonlinear:
+            s.nonlinear.start(steady)
+            if last is not None and i in last[1]:
+                s.du.x.array[:] = last[1][i] * (s.dt / last[0])
+
+    def _keep_increments(self, nonlinear: list) -> None:
+        """The converged step's solid increments, the next step's start (:meth:`_start_newton`)."""
+        if nonlinear:
             self._last_increments = (
                 self.solids[0].dt,
                 {i: s.du.x.array.copy() for i, s in nonlinear},
             )
-        self._check_inverted(nonlinear, steady)
 
     def _assemble_iterate(self, nonlinear: list, steady: bool) -> None:
         """The nonlinear solids' tangents at the current iterate, and the right-hand side."""
@@ -605,11 +617,7 @@ class DLMSolver:
         lin, sc = self.linear, self.schur
         lin.set_fixed(self._key(False), self._fixed_blocks(False))
         nonlinear = [(i, s) for i, s in enumerate(self.solids) if s.nonlinear is not None]
-        last = self._last_increments
-        for i, s in nonlinear:
-            s.nonlinear.start(False)
-            if last is not None:  # Newton starts from the last step's increment (per dt)
-                s.du.x.array[:] = last[1][i] * (s.dt / last[0])
+        self._start_newton(nonlinear, False)
         sc.begin()
         solid_functions = [f for s in self.solids for f in s.unknowns()]
         previous = None
@@ -642,11 +650,7 @@ class DLMSolver:
                 "deformation; use a smaller --dt"
             )
         sc.fluid(groups, lin.b, sol, lin.x)
-        if nonlinear:
-            self._last_increments = (
-                self.solids[0].dt,
-                {i: s.du.x.array.copy() for i, s in nonlinear},
-            )
+        self._keep_increments(nonlinear)
         lin.layout.from_flat(lin.x, self._unknowns)
         for f in self._functions:
             f.x.scatter_forward()
