@@ -31,7 +31,13 @@ import numpy as np
 
 from dolfinx import fem
 
-__all__ = ["ConformationMonitor", "inside_solids", "min_eigenvalues", "smallest_eigenvalue"]
+__all__ = [
+    "ConformationMonitor",
+    "conformation_components",
+    "inside_solids",
+    "min_eigenvalues",
+    "smallest_eigenvalue",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -42,6 +48,14 @@ LIMIT = 20
 def min_eigenvalues(a: np.ndarray, b: np.ndarray, d: np.ndarray) -> np.ndarray:
     """Smallest eigenvalue of the symmetric 2x2 matrices ``[[a, b], [b, d]]`` (vectorised)."""
     return 0.5 * (a + d) - np.hypot(0.5 * (a - d), b)
+
+
+def conformation_components(
+    xx: np.ndarray, xy: np.ndarray, yy: np.ndarray, lam: float, eta_p: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(c_xx, c_xy, c_yy)`` of ``c = I + (lambda / eta_p) tau`` (``c = I`` for ``eta_p = 0``)."""
+    s = lam / eta_p if eta_p > 0.0 else 0.0
+    return 1.0 + s * xx, s * xy, 1.0 + s * yy
 
 
 def _components(tau: fem.Function) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -73,8 +87,7 @@ def _least(e: np.ndarray, X: np.ndarray, comm: MPI.Comm) -> tuple[float, list[fl
 def _eigenvalues(tau: fem.Function, lam: float, eta_p: float) -> tuple[np.ndarray, np.ndarray]:
     """Least eigenvalue of ``c`` at the owned nodes (non-finite: ``-inf``), and the nodes."""
     xx, xy, yy, X = _components(tau)
-    s = lam / eta_p if eta_p > 0.0 else 0.0
-    e = min_eigenvalues(1.0 + s * xx, s * xy, 1.0 + s * yy)
+    e = min_eigenvalues(*conformation_components(xx, xy, yy, lam, eta_p))
     return np.where(np.isfinite(e), e, -np.inf), X  # a non-finite stress is not SPD
 
 

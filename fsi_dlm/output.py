@@ -244,14 +244,13 @@ class _Fields:
         ``c = I + (lambda / eta_p) tau`` (:mod:`fsi_dlm.conformation`); ``tau`` is
         symmetric Q1 (components ``xx, xy, yy``) on the same nodes as the Q1 output.
         """
-        from fsi_dlm.conformation import min_eigenvalues
+        from fsi_dlm.conformation import conformation_components, min_eigenvalues
 
         poly, f = self.polymer, self.fluid
         t = poly.tau.x.array.reshape(-1, 3)
         f["polymer_stress"].x.array.reshape(-1, 9)[:, [0, 1, 3, 4]] = t[:, [0, 1, 1, 2]]
         eta_p, lam = _value(poly.eta_p), _value(poly.lam)
-        s = lam / eta_p if eta_p > 0.0 else 0.0
-        a, b, d = 1.0 + s * t[:, 0], s * t[:, 1], 1.0 + s * t[:, 2]
+        a, b, d = conformation_components(t[:, 0], t[:, 1], t[:, 2], lam, eta_p)
         f["conformation_trace"].x.array[:] = a + d
         f["conformation_min_eigenvalue"].x.array[:] = min_eigenvalues(a, b, d)
 
