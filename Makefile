@@ -78,9 +78,9 @@ $(STAMP): pyproject.toml
 	fi
 	@$(PY) -c 'import sys; sys.exit(sys.version_info < (3, 12))' || \
 	  { echo "error: $(VENV) uses $$($(PY) --version 2>&1) (< 3.12): remove $(VENV) and rerun make" >&2; exit 1; }
-	@echo "==> installing fsi_dlm (editable) with extras [wheels,test] into $(VENV)"
+	@echo "==> installing fsi_dlm (editable) with extras [wheels,test,docs] into $(VENV)"
 	@$(PY) -m pip install --quiet --upgrade pip
-	@$(PY) -m pip install --quiet -e ".[wheels,test]"
+	@$(PY) -m pip install --quiet -e ".[wheels,test,docs]"
 	@touch $(STAMP)
 	@echo "==> $(VENV) ready"
 
@@ -90,6 +90,7 @@ demo: venv
 lint: venv
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/lint-imports
 
 test: lint
 	$(PY) -m pytest -q tests

@@ -9,7 +9,7 @@ Cylinder of radius R = 1 midway in a channel of half-width 2R (blockage 0.5),
 beta = 0.59, eta = 1, U = 1, inlet and outlet 20R from the centre, the upper half
 meshed (symmetry). ``K = F_x / (eta U)`` for Wi = lambda U / R = 0, 0.1, ..., 0.6
 by continuation on each of the meshes ``--h`` (mesh size at the cylinder; 10 h
-far away, 2 h in the wake), solved by :class:`fsi_dlm.viscoelastic.SteadyOldroydB`
+far away, 2 h in the wake), solved by :class:`fsi_dlm.reference.viscoelastic.SteadyOldroydB`
 (DEVSS-G/SUPG, P2-P1-P1-P1, Newton). Per Wi, with three meshes halving h, the
 observed order and the Richardson extrapolation of K are written too.
 
@@ -28,7 +28,7 @@ from pathlib import Path
 
 from mpi4py import MPI
 
-from fsi_dlm.viscoelastic import OldroydB, SteadyOldroydB, confined_cylinder_mesh
+from fsi_dlm.reference.viscoelastic import OldroydB, SteadyOldroydB, confined_cylinder_mesh
 
 HERE = Path(__file__).resolve().parent
 K_NEWTONIAN = 132.36  # Newtonian drag factor of this geometry (blockage 0.5)

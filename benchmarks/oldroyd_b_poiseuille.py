@@ -10,7 +10,7 @@ Channel ``[0, 1] x [-1, 1]`` (structured crossed triangles, ``ny`` cells across,
 ``Wi = lambda U / H`` with H = 1. Inflow: the parabola and its exact stress; no slip
 on the walls; the solver's outlet condition. Exact (fully developed):
 ``u = 1.5 U (1 - y^2)``, ``tau_xy = eta_p u'``, ``tau_xx = 2 lambda eta_p u'^2``,
-``tau_yy = 0``. Solved by :class:`fsi_dlm.viscoelastic.SteadyOldroydB` (DEVSS-G/SUPG,
+``tau_yy = 0``. Solved by :class:`fsi_dlm.reference.viscoelastic.SteadyOldroydB` (DEVSS-G/SUPG,
 P2-P1-P1-P1, Newton, continuation 0 -> 0.5 -> 1). Per mesh and Wi: relative L2
 errors of the velocity and of the polymer stress (and of each stress component,
 relative to the L2 norm of the whole exact stress), and the observed rates
@@ -34,7 +34,7 @@ from mpi4py import MPI
 
 import ufl
 from dolfinx import fem
-from fsi_dlm.viscoelastic import OldroydB, SteadyOldroydB, channel_mesh
+from fsi_dlm.reference.viscoelastic import OldroydB, SteadyOldroydB, channel_mesh
 
 HERE = Path(__file__).resolve().parent
 FLUID = OldroydB(eta_s=0.59, eta_p=0.41, U=1.0, H=1.0, R=1.0)

@@ -37,8 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
-from fsi_dlm import Parameters
-from fsi_dlm.solver import DLMSolver
+from fsi_dlm.problems.parameters import Parameters
+from fsi_dlm.engine.solver import DLMSolver
 from fsi_dlm.timing import Timings
 
 HERE = Path(__file__).resolve().parent

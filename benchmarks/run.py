@@ -15,7 +15,7 @@ Usage (from the repository root)::
 Each case runs in a fresh process (``python benchmarks/run.py --worker NAME``,
 under ``mpirun -n N`` for the parallel case) so that the peak memory is the
 case's own and the form compilation is measured, by default, with an empty
-form cache. The worker runs the case through :func:`fsi_dlm.run.run_case`
+form cache. The worker runs the case through :func:`fsi_dlm.simulation.case.run_case`
 (the code path of ``python -m fsi_dlm run``, fields and PNG included), then
 frees the solver's factorisation and times one fresh MUMPS LU factorisation
 plus solve of the final system (:meth:`DLMSolver.direct_solve_seconds`, the
@@ -51,7 +51,7 @@ SOLVER_PHASES = ("mesh", "assembly", "coupling", "collocation check", "factorisa
 #: Every phase, in table order.
 PHASES = ("forms", *SOLVER_PHASES, "checkpoint", "output")
 
-#: name -> case. ``np``: MPI processes; other keys are :class:`fsi_dlm.Parameters` fields.
+#: name -> case. ``np``: MPI processes; other keys are :class:`fsi_dlm.problems.Parameters` fields.
 CASES: dict[str, dict[str, Any]] = {
     "s50": dict(fluid="50x50", solid="5x25", steady=True),
     "s100": dict(fluid="100x100", solid="10x50", steady=True),
@@ -105,12 +105,12 @@ def worker(
     from petsc4py import PETSc
 
     import dolfinx
-    import fsi_dlm.run as fr
+    import fsi_dlm.simulation.case as fr
     from fsi_dlm import __version__
-    from fsi_dlm.config import Parameters
-    from fsi_dlm.postprocess import left_side
+    from fsi_dlm.diagnostics.profiles import left_side
+    from fsi_dlm.engine.solver import DLMSolver
     from fsi_dlm.problems.channel_bar import bar_box
-    from fsi_dlm.solver import DLMSolver
+    from fsi_dlm.problems.parameters import Parameters
 
     comm = MPI.COMM_WORLD
     t_imported = time.perf_counter()
@@ -224,9 +224,9 @@ def floor_worker(name: str, result_path: Path, petsc_options: str) -> int:
     importlib.import_module("fsi_dlm")
     from mpi4py import MPI
 
-    import fsi_dlm.run as fr
-    from fsi_dlm.config import Parameters
-    from fsi_dlm.solver import DLMSolver
+    import fsi_dlm.simulation.case as fr
+    from fsi_dlm.engine.solver import DLMSolver
+    from fsi_dlm.problems.parameters import Parameters
 
     comm = MPI.COMM_WORLD
     case = {k: v for k, v in CASES[name].items() if k != "np"}

@@ -14,7 +14,7 @@ For each ``--sliding-pairing`` (``mortar``, ``nodal``):
   in the frame drifting up at 0.5, ``--drift``, so the flow far from it is
   ``(gamma y, 0.5)``; F(32x32), dt = 0.02, 40 steps: its centroid crosses
   ``y = H/2`` at t = 0.4): at every step the largest jump of the velocity
-  across the sliding boundary (``fsi_dlm.periodic.trace_jump``: at the top
+  across the sliding boundary (``fsi_dlm.fem.periodic.trace_jump``: at the top
   nodes, and at 10 points inside each top edge), and the centroid and its
   velocity (finite differences) against the undisturbed flow at the centroid
   at the start of the step (the geometry is explicit), ``(gamma y_c,
@@ -42,10 +42,10 @@ from mpi4py import MPI
 
 import numpy as np
 
-from fsi_dlm import Parameters
-from fsi_dlm.bulk import bulk_stress
-from fsi_dlm.particles import measure
-from fsi_dlm.solver import DLMSolver
+from fsi_dlm.problems.parameters import Parameters
+from fsi_dlm.diagnostics.bulk import bulk_stress
+from fsi_dlm.diagnostics.particles import measure
+from fsi_dlm.engine.solver import DLMSolver
 
 HERE = Path(__file__).resolve().parent
 

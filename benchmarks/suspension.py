@@ -24,7 +24,7 @@ with the wrong bottom points; the particles move as before), so that no step
 refactorises for the shift: what is left is the particles' share, the best
 case of any shift-independent factorisation. ``--green-cost`` times, after
 the run, MUMPS' entries of the inverse of the last system (a fresh
-factorisation, :func:`fsi_dlm.schur._get_inverse_function`) on the velocity
+factorisation, :func:`fsi_dlm.engine.schur._get_inverse_function`) on the velocity
 dofs of the bottom row and of the highest unknown row (a stand-in for the top
 and bottom dofs of a shift-independent system), which the multipliers' Schur
 complement would need after every factorisation, and the same by batched
@@ -52,8 +52,8 @@ from mpi4py import MPI
 
 import numpy as np
 
-from fsi_dlm import Parameters
-from fsi_dlm.solver import DLMSolver
+from fsi_dlm.problems.parameters import Parameters
+from fsi_dlm.engine.solver import DLMSolver
 from fsi_dlm.timing import Timings
 
 HERE = Path(__file__).resolve().parent
@@ -150,8 +150,8 @@ def green_cost(s: DLMSolver) -> dict:
     """
     from petsc4py import PETSc
 
-    from fsi_dlm import schur
-    from fsi_dlm.linear_system import fresh_lu
+    from fsi_dlm.engine import schur
+    from fsi_dlm.engine.linear_system import fresh_lu
 
     if s.comm.size != 1:
         raise SystemExit("--green-cost: serial only")

@@ -47,8 +47,8 @@
 # ## Implementation
 #
 # Everything is in the `fsi_dlm` package: UFL forms in `fsi_dlm.forms`,
-# point location and basis tabulation in `fsi_dlm.coupling`, the block
-# system in `fsi_dlm.assembly`, the loop in `fsi_dlm.solver`. Here we run the
+# point location and basis tabulation in `fsi_dlm.fem.coupling`, the block
+# system in `fsi_dlm.fem.assembly`, the loop in `fsi_dlm.engine.solver`. Here we run the
 # base case through the same function the command line uses.
 
 # +
@@ -59,9 +59,9 @@ from mpi4py import MPI
 
 import numpy as np
 
-from fsi_dlm import Parameters
-from fsi_dlm.reference_data import bodyfitted_base
-from fsi_dlm.run import run_case, setup_logging
+from fsi_dlm.problems import Parameters
+from fsi_dlm.reference.base_profile import bodyfitted_base
+from fsi_dlm.simulation.case import run_case, setup_logging
 
 setup_logging()
 comm = MPI.COMM_WORLD

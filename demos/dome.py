@@ -12,13 +12,22 @@ Run it with::
 The half-disk of radius 0.2 stands on the bottom wall at ``x = 0.5``; its
 flat side (the gmsh part ``base``) is pinned. The solid mesh is made by gmsh
 (quadrilaterals by recombination, nodes on the exact arc) through
-:class:`fsi_dlm.shapes.HalfDisk`; the fluid is the paper's channel.
+:class:`fsi_dlm.geometry.shapes.HalfDisk`; the fluid is the paper's channel.
 """
 
 import numpy as np
 
-from fsi_dlm.problem import Boundary, Free, NoSlip, Param, Pressure, Setup, rectangle_fluid, solid
-from fsi_dlm.shapes import HalfDisk
+from fsi_dlm.problems import (
+    Boundary,
+    Free,
+    HalfDisk,
+    NoSlip,
+    Param,
+    Pressure,
+    Setup,
+    rectangle_fluid,
+    solid,
+)
 
 NAME = "dome"
 DESCRIPTION = "an elastic half-disk pinned on the bottom wall of the channel (gmsh mesh)"

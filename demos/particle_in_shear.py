@@ -49,8 +49,8 @@ from mpi4py import MPI
 
 import numpy as np
 
-from fsi_dlm import Parameters
-from fsi_dlm.run import run_case, setup_logging
+from fsi_dlm.problems import Parameters
+from fsi_dlm.simulation.case import run_case, setup_logging
 
 setup_logging(quiet=True)
 comm = MPI.COMM_WORLD

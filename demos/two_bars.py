@@ -18,8 +18,17 @@ height 0.3 at ``x = 0.7``. The walkthrough is in ``docs/problems.md``.
 
 import numpy as np
 
-from fsi_dlm.problem import Boundary, Free, NoSlip, Param, Pressure, Setup, rectangle_fluid, solid
-from fsi_dlm.shapes import Rectangle
+from fsi_dlm.problems import (
+    Boundary,
+    Free,
+    NoSlip,
+    Param,
+    Pressure,
+    Rectangle,
+    Setup,
+    rectangle_fluid,
+    solid,
+)
 
 NAME = "two-bars"
 DESCRIPTION = "two elastic bars pinned on the bottom wall of the channel"

@@ -8,7 +8,7 @@
 Nothing here calls ``dolfinx.fem.form``, PETSc or MPI: each function takes
 function spaces, coefficients and measures and returns ``ufl.Form`` objects.
 The distributed-multiplier coupling (the N_f, N_s, I and P blocks of eq. (29))
-is not a UFL form: it lives in :mod:`fsi_dlm.coupling`.
+is not a UFL form: it lives in :mod:`fsi_dlm.fem.coupling`.
 """
 
 from fsi_dlm.forms.fluid import body_load, inlet_traction, shear_rate, stokes_blocks, traction_load

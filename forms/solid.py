@@ -79,7 +79,7 @@ def fluid_stress_on_solid(
     ``-(sigma_f(v, p) : eps(w)) = p div(w) - 2 eta D(v) : eps(w)`` (eq. (26),
     the bracketed term). The fluid fields live on the fluid mesh and the test
     function on the solid mesh, so this integrand cannot be assembled by a
-    single-mesh form: :mod:`fsi_dlm.coupling` evaluates it at the solid's
+    single-mesh form: :mod:`fsi_dlm.fem.coupling` evaluates it at the solid's
     quadrature points. It is given here so that the physics is written once,
     and tests assemble it on a matching mesh to check the coupling.
     """

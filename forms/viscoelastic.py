@@ -21,7 +21,7 @@ Discretisation: DEVSS-G (Guenette and Fortin, JNNFM 60, 1995; in the
 the constitutive equation (Brooks and Hughes, CMAME 32, 1982; Marchal and
 Crochet, JNNFM 26, 1987). The unknowns are ``(v, p, tau, G)``: velocity,
 pressure, polymer stress and a continuous interpolant ``G`` of ``grad v``
-(P2-P1-P1-P1 on triangles in :mod:`fsi_dlm.viscoelastic`). ``G`` replaces
+(P2-P1-P1-P1 on triangles in :mod:`fsi_dlm.reference.viscoelastic`). ``G`` replaces
 ``grad v`` in the constitutive equation, and the momentum equation carries the
 DEVSS term ``alpha (2 D(v) - G - G^T)``, which vanishes with the consistency
 error of ``G``. With ``alpha = eta_p`` (the default of the solver) and ``tau``

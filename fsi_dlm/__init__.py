@@ -3,7 +3,7 @@
 # This file is part of fsi_dlm
 #
 # SPDX-License-Identifier:    MIT
-"""DLM/FD fictitious-domain simulation of an elastic bar in Stokes flow.
+"""DLM/FD fictitious-domain simulation of elastic solids in Stokes flow.
 
 Implements Myung, Hwang, Won, Ahn and Lee, "Finite element analysis of
 elastic solid/Stokes flow interaction problem", Korea-Australia Rheology
@@ -19,8 +19,8 @@ try:  # the wheel stack must be initialised before dolfinx/petsc4py
 except ImportError:  # official image or another dolfinx 0.11 install
     pass
 
-from fsi_dlm.config import ConfigError, Parameters
+from fsi_dlm.errors import ConfigError
 
 __version__ = "0.1.0"
 
-__all__ = ["ConfigError", "Parameters", "__version__"]
+__all__ = ["ConfigError", "__version__"]

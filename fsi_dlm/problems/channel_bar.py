@@ -17,9 +17,10 @@ Figs. 2-8.
 
 import numpy as np
 
-from fsi_dlm.config import SETS, ConfigError
-from fsi_dlm.problem import (
+from fsi_dlm.problems import (
+    SETS,
     Boundary,
+    ConfigError,
     Free,
     NoSlip,
     Param,
@@ -85,7 +86,7 @@ def validate(p) -> None:
 
 def build(p, comm) -> Setup:
     """The channel and the bar (or the solid of ``solid_mesh``)."""
-    from fsi_dlm import shapes
+    from fsi_dlm.problems import shapes
 
     L, H = p.length, p.height
     s = max(L, H)

@@ -14,8 +14,7 @@ to leading order in ``Ca_e = eta rate / mu`` its Taylor deformation is
 
 import numpy as np
 
-from fsi_dlm.config import ConfigError
-from fsi_dlm.problem import Boundary, Param, Setup, Velocity, rectangle_fluid, solid
+from fsi_dlm.problems import Boundary, ConfigError, Param, Setup, Velocity, rectangle_fluid, solid
 from fsi_dlm.problems.shear_particle import fluid_cell
 
 NAME = "elongation-particle"
@@ -43,8 +42,8 @@ PARAMETERS = [
 
 
 def shape(p):
-    """The disk's :mod:`fsi_dlm.shapes` shape."""
-    from fsi_dlm import shapes
+    """The disk's :mod:`fsi_dlm.geometry.shapes` shape."""
+    from fsi_dlm.problems import shapes
 
     h = p.solid_h if p.solid_h is not None else 1.5 * fluid_cell(p)
     return shapes.Disk((0.0, 0.0), p.radius, h, name="particle")

@@ -7,7 +7,7 @@
 
 Channel ``[0, L] x [0, H]``, no-slip walls ``y = 0`` and ``y = H``, the outlet
 ``x = L`` the periodic image of the inlet ``x = 0``
-(:class:`fsi_dlm.problem.Periodic`). The flow is driven by the body force
+(:class:`fsi_dlm.spec.problem.Periodic`). The flow is driven by the body force
 ``(G, 0)`` (``--pressure-gradient``: ``G = -dp/dx`` of the mean pressure; the
 periodic pressure carries no mean gradient and its constant is fixed by a
 zero mean). Without solids the solution is plane Poiseuille,
@@ -18,9 +18,10 @@ base) stands in each period: a periodic row of bars at spacing ``L``.
 
 import numpy as np
 
-from fsi_dlm.config import SETS, ConfigError
-from fsi_dlm.problem import (
+from fsi_dlm.problems import (
+    SETS,
     Boundary,
+    ConfigError,
     NoSlip,
     Paired,
     Param,
@@ -80,7 +81,7 @@ def poiseuille(p):
 
 def build(p, comm) -> Setup:
     """The periodic channel (and the bar)."""
-    from fsi_dlm import shapes
+    from fsi_dlm.problems import shapes
 
     L, H = p.length, p.height
     s = max(L, H)

@@ -10,7 +10,7 @@ periodic left-right, and its top is the periodic image of its bottom shifted
 by ``s(t) = s_0 + gamma H t`` (mod ``L``; ``--shift`` is ``s_0``) and moving
 ``gamma H`` faster (the velocity jump ``(gamma H, 0)``), as in the sliding
 bi-periodic frames of Hwang, Hulsen and Meijer (J. Comput. Phys. 194, 2004).
-The engine pairs top and bottom by L2 projection (:mod:`fsi_dlm.periodic`,
+The engine pairs top and bottom by L2 projection (:mod:`fsi_dlm.fem.periodic`,
 ``mortar``, the default of ``--sliding-pairing``), exact for the linear shear
 ``(gamma y, 0)`` at every shift, or nodally (``--sliding-pairing nodal``: the
 top and bottom traces agree exactly at the top nodes, not between them; the
@@ -33,7 +33,7 @@ adding the jump ``(gamma H, 0)`` to the velocity there.
 
 ``--particles N`` (N >= 2) is a suspension: N equal particles, each its own
 free solid, at random non-overlapping positions (random sequential addition,
-:func:`fsi_dlm.suspension.place`, ``--seed``; the centre options are then
+:func:`fsi_dlm.physics.suspension.place`, ``--seed``; the centre options are then
 unused). ``--area-fraction phi`` sets their size (``phi L H = N pi a b``; a
 disk's radius, or an ellipse's semi-major axis at ``--aspect``); ``--radius``
 without it. Particles closer than ``R_i + R_j + rho`` (``R`` the radius or
@@ -49,10 +49,10 @@ from mpi4py import MPI
 
 import numpy as np
 
-from fsi_dlm import suspension
-from fsi_dlm.config import ConfigError
-from fsi_dlm.problem import (
+from fsi_dlm.physics import suspension
+from fsi_dlm.problems import (
     Boundary,
+    ConfigError,
     Paired,
     Param,
     Periodic,
@@ -185,8 +185,8 @@ def centres(p) -> np.ndarray:
 
 
 def shape(p, center=None, name: str = "particle"):
-    """A particle's :mod:`fsi_dlm.shapes` shape (at ``center``, by default the centre options)."""
-    from fsi_dlm import shapes
+    """A particle's :mod:`fsi_dlm.geometry.shapes` shape (at ``center``, by default the centre options)."""
+    from fsi_dlm.problems import shapes
 
     h = p.solid_h if p.solid_h is not None else 1.5 * fluid_cell(p)
     c = (p.center_x, p.center_y) if center is None else tuple(float(v) for v in center)
@@ -237,8 +237,8 @@ class Repulsion:
 
     Glowinski, Pan, Hesla and Joseph (Int. J. Multiphase Flow 25, 1999, eq.
     (2.12)) with the nearest images of the sheared frame
-    (:func:`fsi_dlm.suspension.pair_forces`), from the particles' centroids
-    at the start of the step (:func:`fsi_dlm.particles.measure` of their
+    (:func:`fsi_dlm.physics.suspension.pair_forces`), from the particles' centroids
+    at the start of the step (:func:`fsi_dlm.diagnostics.particles.measure` of their
     displacement: explicit in time). Each particle's force ``F_i`` is applied
     as the uniform force density ``F_i / |Omega_i|`` over its undeformed area
     (``SolidBody.force``): a uniform density has no moment about the
@@ -260,7 +260,7 @@ class Repulsion:
     Attributes:
         moment: The correction of the bulk stress's multiplier moment (2 x 2):
             ``-sum F_ij (d_ij - (c_i - c_j))^T`` over the interacting pairs
-            (see :mod:`fsi_dlm.bulk`).
+            (see :mod:`fsi_dlm.diagnostics.bulk`).
         closest: The smallest gap ``d - R_i - R_j`` seen so far (over pairs and steps).
     """
 
@@ -289,8 +289,8 @@ class Repulsion:
         """
         import ufl
         from dolfinx import fem
-        from fsi_dlm.particles import measure
-        from fsi_dlm.solver import SolverError
+        from fsi_dlm.diagnostics.particles import measure
+        from fsi_dlm.engine.result import SolverError
 
         bodies = {b.name: b for b in solver.solids}
         bodies = [bodies[n] for n in self.names]

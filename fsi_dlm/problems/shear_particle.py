@@ -24,8 +24,16 @@ import math
 
 import numpy as np
 
-from fsi_dlm.config import ConfigError
-from fsi_dlm.problem import Boundary, Param, Setup, Velocity, rectangle_fluid, side, solid
+from fsi_dlm.problems import (
+    Boundary,
+    ConfigError,
+    Param,
+    Setup,
+    Velocity,
+    rectangle_fluid,
+    side,
+    solid,
+)
 
 NAME = "shear-particle"
 DESCRIPTION = "a free elastic disk or ellipse in simple shear between moving walls"
@@ -72,8 +80,8 @@ def fluid_cell(p) -> float:
 
 
 def shape(p):
-    """The particle's :mod:`fsi_dlm.shapes` shape."""
-    from fsi_dlm import shapes
+    """The particle's :mod:`fsi_dlm.geometry.shapes` shape."""
+    from fsi_dlm.problems import shapes
 
     h = p.solid_h if p.solid_h is not None else 1.5 * fluid_cell(p)
     if p.shape == "disk":

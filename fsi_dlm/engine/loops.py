@@ -1,0 +1,296 @@
+# Copyright (C) 2026 fsi_dlm developers
+#
+# This file is part of fsi_dlm
+#
+# SPDX-License-Identifier:    MIT
+"""The time loops of the engine: pseudo-time (the paper's), steady passes, physical time.
+
+Pseudo-time (sections 4.2-4.3, eqs. 9 and 26-30): at each step the solid's
+increments are solved for, added to the totals, the multiplier points move
+with them; stop at ``t_c = |u_inc| / |u_inc^0| <= tol``. Steady mode solves
+the fixed point directly in a few passes that move the points.
+
+Physical time (free solids: a particle in shear): the pseudo-time *is* the
+time. The constraint is the paper's (solid velocity ``du / dt`` equals the
+fluid velocity at the multiplier points, which move with the solid), the
+geometry is explicit (points at the start of the step: first order in dt),
+and the loop runs to ``t_end``. A step whose Newton iteration fails or
+inverts an element is rejected and retried with half the step, at most
+``MAX_HALVINGS`` times.
+"""
+
+import logging
+import math
+import time
+
+from mpi4py import MPI
+
+import numpy as np
+
+from fsi_dlm.engine.result import Result
+
+__all__ = ["MAX_HALVINGS", "advance", "krylov_rtol", "physical_time", "pseudo_time"]
+
+logger = logging.getLogger(__name__)
+
+#: Halvings of the time step allowed for one step of a physical-time run.
+MAX_HALVINGS = 5
+
+#: Krylov tolerance of the last linear solve of a physical-time step (nothing corrects its
+#: error later; with 1e-10 resumed and uninterrupted runs ended 3e-10 apart, with 1e-12
+#: within the tests' 1e-10).
+TIME_RTOL = 1e-12
+
+
+def krylov_rtol(tc: float) -> float:
+    """Krylov tolerance of a pseudo-time step (or steady pass), from the previous t_c.
+
+    The pseudo-time iteration corrects itself: the system of a step depends
+    only on the accumulated displacement and pressure (prestress, geometry),
+    so an inexact increment moves the path, not the fixed point. The solve
+    need only be accurate relative to the increment, which shrinks like t_c:
+    ``rtol = 1e-5 t_c``, within [1e-10, 1e-3]. A perturbation made at any step
+    has decayed like t_c by the last one, so two runs that differ in their
+    Krylov paths (say, one resumed from a checkpoint with a fresh
+    factorisation) end within about ``1e-5 tol`` times the number of steps of
+    each other. Measured with the extrapolated initial guess, dt = 1e-3,
+    against refactorising every step: F(50x50)/S(5x25) 33 Krylov iterations
+    in 28 steps (46 with ``1e-6 t_c``), profile within 6e-12;
+    F(100x100)/S(10x50) 37, 7e-12; F(200x200)/S(20x100) 44, 9e-12. Steady
+    passes use the same rule (F(50x50): 7 iterations in 3 passes, within
+    1.2e-10 of refactorising every pass).
+    """
+    return float(np.clip(1e-5 * tc, 1e-10, 1e-3))
+
+
+def _diff(a, b) -> float:
+    d = a.x.petsc_vec.copy()
+    d.axpy(-1.0, b.x.petsc_vec)
+    n = d.norm()
+    d.destroy()
+    return n
+
+
+def advance(solver, steady: bool) -> float:
+    """Take the solution of a solve into the totals; the norm of the change."""
+    norms = []
+    for s in solver.solids:
+        if s.nonlinear is not None:  # du: the increment (steady: total); dps: the total pressure
+            norms.append(s.du.x.petsc_vec.norm() if not steady else _diff(s.du, s.u))
+            if steady:
+                s.du.x.petsc_vec.copy(s.u.x.petsc_vec)
+            else:
+                s.u.x.petsc_vec.axpy(1.0, s.du.x.petsc_vec)
+            s.dps.x.petsc_vec.copy(s.ps.x.petsc_vec)
+        elif steady:
+            diff = s.du.x.petsc_vec.copy()
+            diff.axpy(-1.0, s.u.x.petsc_vec)
+            norms.append(diff.norm())
+            diff.destroy()
+            s.du.x.petsc_vec.copy(s.u.x.petsc_vec)
+            s.dps.x.petsc_vec.copy(s.ps.x.petsc_vec)
+        else:
+            norms.append(s.du.x.petsc_vec.norm())
+            s.u.x.petsc_vec.axpy(1.0, s.du.x.petsc_vec)
+            s.ps.x.petsc_vec.axpy(1.0, s.dps.x.petsc_vec)
+        s.u.x.scatter_forward()
+        s.ps.x.scatter_forward()
+    return float(norms[0] if len(norms) == 1 else np.linalg.norm(norms))
+
+
+def _state_functions(solver) -> list:
+    """The functions of a pseudo-time state: fluid, solids, polymer."""
+    out = [solver.v, solver.p]
+    for s in solver.solids:
+        out += [s.u, s.ps, s.du, s.dps, s.lam]
+    polymer = getattr(solver, "polymer", None)
+    if polymer is not None:
+        out += [polymer.tau, polymer.G]
+    return out
+
+
+def _snapshot(solver) -> list[np.ndarray] | None:
+    """Copies of the state's arrays if they are all finite (on every process), else None."""
+    arrays = [f.x.array.copy() for f in _state_functions(solver)]
+    finite = all(bool(np.isfinite(a).all()) for a in arrays)
+    return arrays if solver.comm.allreduce(finite, op=MPI.LAND) else None
+
+
+def _restore(solver, last_good) -> int | None:
+    """Put back the state of ``last_good = (step, arrays)``; the step (None: nothing kept).
+
+    After a divergence the written fields are then those of the last step that did not
+    diverge (``solver.fields_step``), not the diverged ones.
+    """
+    if last_good is None or last_good[1] is None:
+        return None
+    step, arrays = last_good
+    for f, a in zip(_state_functions(solver), arrays, strict=True):
+        f.x.array[:] = a
+    solver.fields_step = step
+    return step
+
+
+def pseudo_time(solver, on_step=None, state: dict | None = None) -> Result:
+    """Pseudo-time stepping (or the steady passes) to convergence: the paper's loop.
+
+    Args:
+        solver: The :class:`fsi_dlm.engine.solver.DLMSolver`.
+        on_step: Called after every step with ``(solver, step, tc)``.
+        state: Loop state from a checkpoint (``step``, ``tc``, ``ref_norm``)
+            to continue from; the totals must already be loaded.
+
+    Returns:
+        The outcome; on failure ``converged`` is False and ``reason`` says why.
+
+    Note:
+        Collective.
+    """
+    p = solver.params
+    steady = p.steady
+    tcs: list[float] = list(state["tc"]) if state else []
+    ref_norm = state.get("ref_norm") if state else None
+    step = int(state["step"]) if state else 0
+    solver.ref_norm = ref_norm
+    polymer = getattr(solver, "polymer", None)  # Oldroyd-B: its records name the pass
+    last_good = None  # the state of the last pass that did not diverge: (step, arrays)
+    while step < p.max_steps:
+        t0 = time.perf_counter()
+        solver.update_coupling()
+        solver.linear.set_rtol(krylov_rtol(tcs[-1] if tcs else 1.0))
+        ratio = 0.0  # of the last two changes, for the initial guess
+        if len(tcs) >= 2 and tcs[-2] > 0:
+            ratio = float(np.clip(tcs[-1] / tcs[-2], 0.0, 1.0))
+        if polymer is not None:
+            polymer.set_when(**{"pass" if steady else "step": step + 1})
+        solver.solve(steady, guess_ratio=ratio)
+        change = advance(solver, steady)
+        if ref_norm is None:
+            ref_norm = change if change > 0 else 1.0
+            solver.ref_norm = ref_norm
+        tc = change / ref_norm
+        tcs.append(tc)
+        step += 1
+        solver.step = step
+        if solver.comm.rank == 0:
+            logger.info(
+                "%s %4d  t_c = %.3e  (%.2f s)",
+                "pass" if steady else "step",
+                step,
+                tc,
+                time.perf_counter() - t0,
+            )
+        if on_step is not None:
+            on_step(solver, step, tc)
+        if tc <= p.tol:
+            return Result(True, step, tcs)
+        if not np.isfinite(tc) or tc > 1e6:
+            kept = _restore(solver, last_good)
+            what = "pass" if steady else "step"
+            return Result(
+                False,
+                step,
+                tcs,
+                f"diverged at {what} {step} (t_c = {tc:.3e})"
+                + ("" if steady else "; use a smaller dt")
+                + (f" (the fields kept are those of {what} {kept})" if kept is not None else ""),
+            )
+        last_good = (step, _snapshot(solver))
+    return Result(
+        False,
+        step,
+        tcs,
+        f"not converged in max_steps = {p.max_steps} (last t_c = {tcs[-1]:.3e} > tol = "
+        f"{p.tol:g}); raise --max-steps, or raise --dt to take larger pseudo-time steps",
+    )
+
+
+def physical_time(solver, on_step=None, state: dict | None = None, stop=None) -> Result:
+    """Time steps of ``dt`` from ``t = 0`` (or the checkpoint's ``t``) to ``t_end``.
+
+    ``t_c`` is still logged and passed to ``on_step`` (the displacement
+    change of a step relative to the first one); it stops nothing.
+
+    Args:
+        solver: The :class:`fsi_dlm.engine.solver.DLMSolver`.
+        on_step: Called after every step with ``(solver, step, tc)``.
+        state: Loop state from a checkpoint (``step``, ``tc``, ``ref_norm``, ``t``, ``dt``).
+        stop: Called after ``on_step`` with the solver; a reason ends the run as converged.
+
+    Returns:
+        ``converged`` when ``t_end`` is reached; otherwise ``reason`` says why.
+
+    Note:
+        Collective.
+    """
+    from fsi_dlm.engine.result import SolverError
+
+    p = solver.params
+    tcs: list[float] = list(state["tc"]) if state else []
+    ref_norm = state.get("ref_norm") if state else None
+    step = int(state["step"]) if state else 0
+    t = float(state.get("t", step * p.dt)) if state else 0.0
+    dt = float(state.get("dt", p.dt)) if state else p.dt
+    solver.ref_norm, solver.t = ref_norm, t
+    if solver.solids and dt != solver.solids[0].dt:
+        solver.set_dt(dt)
+    n_steps = step + max(0, math.ceil((p.t_end - t) / dt - 1e-9))
+    solver.enable_schur()  # the fluid factorised once, the solids' Schur complement each step
+    polymer = getattr(solver, "polymer", None)  # Oldroyd-B: a step of its stress too
+    forces = getattr(solver.setup, "forces", None)
+    while t < p.t_end - 1e-9 * dt:
+        t0 = time.perf_counter()
+        if forces is not None:  # the solids' external forces, from the start of the step
+            try:
+                forces.apply(solver)
+            except SolverError as e:
+                return Result(False, step, tcs, f"stopped at t = {t:.6g}: {e.reason}")
+        solver.update_coupling()
+        solver.linear.set_rtol(TIME_RTOL)
+        if polymer is not None:
+            polymer.begin_step()
+        for halving in range(MAX_HALVINGS + 1):
+            try:
+                if polymer is not None:
+                    polymer.set_dt(dt)
+                    polymer.set_when(t=round(t + dt, 12))
+                solver.solve(False)
+                break
+            except SolverError as e:
+                if halving == MAX_HALVINGS:
+                    return Result(
+                        False,
+                        step,
+                        tcs,
+                        f"step {step + 1} at t = {t:.6g} failed with dt = {dt:g} after "
+                        f"{MAX_HALVINGS} halvings: {e.reason}",
+                    )
+                dt /= 2
+                solver.set_dt(dt)
+                if solver.comm.rank == 0:
+                    logger.warning("step %d rejected (%s): dt halved to %g", step + 1, e, dt)
+        change = advance(solver, False)
+        if ref_norm is None:
+            ref_norm = change if change > 0 else 1.0
+            solver.ref_norm = ref_norm
+        tc = change / ref_norm
+        tcs.append(tc)
+        step += 1
+        t += dt
+        solver.step, solver.t, solver.dt_now = step, t, dt
+        if solver.comm.rank == 0:
+            logger.info(
+                "step %4d/%d  t = %.5g  t_c = %.3e  (%.2f s)",
+                step,
+                n_steps,
+                t,
+                tc,
+                time.perf_counter() - t0,
+            )
+        if on_step is not None:
+            on_step(solver, step, tc)
+        if stop is not None and (why := stop(solver)):
+            if solver.comm.rank == 0:
+                logger.info("steady at t = %.5g: %s", t, why)
+            return Result(True, step, tcs, why)
+    return Result(True, step, tcs)

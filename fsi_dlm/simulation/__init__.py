@@ -1,0 +1,13 @@
+# Copyright (C) 2026 fsi_dlm developers
+#
+# This file is part of fsi_dlm
+#
+# SPDX-License-Identifier:    MIT
+"""One DLM/FD simulation, from parameters to a results folder.
+
+:func:`fsi_dlm.simulation.case.run_case` builds the problem, runs the engine,
+checkpoints, writes the fields, pictures and ``summary.json``; the ``run``
+command's options live beside it.
+
+May import: problems and everything below; not reference (the two are independent), studies or cli.
+"""
