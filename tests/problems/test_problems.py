@@ -191,7 +191,7 @@ def test_gmsh_bar_reproduces_builtin(tempdir):
 # -- bad input -------------------------------------------------------------------------------
 OUTSIDE = """
 import numpy as np
-from fsi_dlm.spec.problem import Boundary, Free, NoSlip, Param, Pressure, Setup, Solid, rectangle_fluid
+from fsi_dlm.problems import Boundary, Free, NoSlip, Param, Pressure, Rectangle, Setup, Solid, rectangle_fluid
 NAME, DESCRIPTION, PARAMETERS = "bad", "bad solids", []
 BOXES = {boxes}
 def build(p, comm):
