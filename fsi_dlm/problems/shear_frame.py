@@ -90,7 +90,12 @@ PARAMETERS = [
     ),
     Param("particles", 1, "number of particles (0: the empty frame, 1: one at the centre)", "int"),
     Param("area_fraction", None, "area fraction of the particles (sets their size)"),
-    Param("seed", 0, "seed of the particles' random positions (2 or more particles)", "int"),
+    Param(
+        "seed",
+        0,
+        "seed (0 or more) of the particles' random positions (2 or more particles)",
+        "int",
+    ),
     Param("shape", "disk", "particle shape", kind="choice", choices=("disk", "ellipse")),
     Param(
         "radius",
@@ -185,7 +190,7 @@ def centres(p) -> np.ndarray:
 
 
 def shape(p, center=None, name: str = "particle"):
-    """A particle's :mod:`fsi_dlm.geometry.shapes` shape (at ``center``, by default the centre options)."""
+    """A particle's shape (:mod:`fsi_dlm.geometry.shapes`) at ``center`` or the centre options."""
     from fsi_dlm.problems import shapes
 
     h = p.solid_h if p.solid_h is not None else 1.5 * fluid_cell(p)
@@ -202,9 +207,15 @@ def names(p) -> list[str]:
 
 
 def validate(p) -> None:
-    """Particles smaller than the frame and placeable, one's centre inside; in time; aspect >= 1."""
+    """Particles smaller than the frame and placeable, one's centre inside; in time; aspect >= 1.
+
+    Also a seed of 0 or more (numpy's generator takes no negative seed), whatever the
+    number of particles.
+    """
     if p.particles < 0:
         raise ConfigError(f"particles = {p.particles!r}: must be 0 or more")
+    if p.seed < 0:
+        raise ConfigError(f"seed = {p.seed!r}: must be 0 or more (a seed of numpy's generator)")
     if p.particles and p.steady:
         raise ConfigError(
             "steady = True: a free particle in the frame turns and has no steady state at rest; "

@@ -98,6 +98,19 @@ def test_bad_suspension_one_line(tempdir, capsys, args, message):
     assert not out.exists()
 
 
+@pytest.mark.parametrize("particles", ["1", "2"])
+def test_negative_seed_refused(tempdir, capsys, particles):
+    """``--seed -5``: exit 2 and one line naming the value, before anything is written (numpy's
+    generator would refuse it only when placing two or more particles, in a traceback)."""
+    out = tempdir / "out"
+    args = ["run", "--problem", "shear-frame", "--particles", particles, "--seed", "-5"]
+    assert main([*args, "--output", str(out)]) == 2
+    if MPI.COMM_WORLD.rank == 0:
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("fsi_dlm: error: seed = -5: "), err
+    assert not out.exists()
+
+
 def test_placed_at_the_area_fraction():
     """``--particles 5 --area-fraction 0.2 --seed 3``: five solids at suspension.place's
     centres, their meshed area within 3 % below 0.2 (polygonal disks are a little smaller:
