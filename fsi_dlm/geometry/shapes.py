@@ -24,18 +24,19 @@ body-fitted reference (the fluid minus the shapes, fragmented so interfaces conf
   then the affine image of a regular polygon, with the ellipse's exact axes ratio of
   the second moments.
 * :class:`MshFile` reads a user's ``.msh`` (physical curves: facet parts by name; the
-  physical surface(s): the solid); its ``occ()`` adds the polygon of its boundary.
+  physical surface(s): the solid); its ``occ()`` adds the polygon of its boundary. It is
+  defined in :mod:`fsi_dlm.geometry.msh_file` and re-exported here, with the interface
+  :class:`Shape` (:mod:`fsi_dlm.geometry.shape`) and :class:`SolidMesh`, so that a
+  problem finds every shape in ``fsi_dlm.problems.shapes``.
+* :func:`write_rectangle_msh` writes a :class:`Rectangle` as a ``.msh`` file.
 
-gmsh runs on rank 0 only, in a fresh model removed afterwards (initialised and finalised
-here unless the caller runs it; options restored); ``model_to_mesh`` distributes the
-mesh, and an error on rank 0 is raised on every rank.
+gmsh runs on rank 0 only (:mod:`fsi_dlm.geometry.gmsh_mesh`): a fresh model, removed
+afterwards; ``model_to_mesh`` distributes the mesh, and an error on rank 0 is raised on
+every rank.
 """
 
-import contextlib
-import dataclasses
-import itertools
 import math
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -43,92 +44,16 @@ from mpi4py import MPI
 
 import gmsh
 import numpy as np
-import numpy.typing as npt
 
 from dolfinx import mesh as dmesh
-from dolfinx.io.gmsh import model_to_mesh
 from fsi_dlm.errors import ConfigError
+from fsi_dlm.geometry.gmsh_mesh import QUAD_OPTIONS, check_quads, gmsh_model, mesh_on_root
 from fsi_dlm.geometry.meshes import side, tag_boundaries
+from fsi_dlm.geometry.msh_file import MshFile
+from fsi_dlm.geometry.shape import Bools, Box, Points, Shape, SolidMesh
 
 __all__ = ["Disk", "Ellipse", "HalfDisk", "MshFile", "Rectangle", "Shape", "SolidMesh"]
 __all__ += ["write_rectangle_msh"]
-
-Points, Bools = npt.NDArray[np.float64], npt.NDArray[np.bool_]
-Box = tuple[tuple[float, float], tuple[float, float]]
-QUAD = 3  # gmsh's element type of the 4-node quadrilateral
-#: gmsh options of the all-quadrilateral meshes (see the module docstring).
-QUAD_OPTIONS = {"Mesh.Algorithm": 6, "Mesh.RecombineAll": 1, "Mesh.RecombinationAlgorithm": 2}
-QUAD_OPTIONS |= {"Mesh.ElementOrder": 1, "Mesh.SubdivisionAlgorithm": 0, "Mesh.MeshSizeFactor": 1}
-_ids = itertools.count()
-
-
-@dataclasses.dataclass
-class SolidMesh:
-    """A solid's mesh.
-
-    Attributes:
-        mesh: Degree-1 quadrilateral mesh, geometric dimension 2.
-        facet_tags: Boundary facets tagged by part.
-        parts: Part name -> tag in ``facet_tags``.
-    """
-
-    mesh: dmesh.Mesh
-    facet_tags: dmesh.MeshTags
-    parts: dict[str, int]
-
-
-@contextlib.contextmanager
-def _gmsh_model(label: str, options: dict[str, float] | None = None) -> Iterator[None]:
-    """A fresh current gmsh model (removed afterwards), with ``options`` set meanwhile."""
-    if own := not gmsh.isInitialized():
-        gmsh.initialize(readConfigFiles=False, interruptible=False)
-    options = {"General.Terminal": 0, **(options or {})}
-    saved = {k: gmsh.option.getNumber(k) for k in options}
-    previous, name = gmsh.model.getCurrent(), f"fsi_dlm-{label}-{next(_ids)}"
-    try:
-        for k, v in options.items():
-            gmsh.option.setNumber(k, v)
-        gmsh.model.add(name)
-        yield
-    finally:
-        gmsh.model.setCurrent(name)
-        gmsh.model.remove()
-        with contextlib.suppress(Exception):
-            gmsh.model.setCurrent(previous)
-        for k, v in saved.items():
-            gmsh.option.setNumber(k, v)
-        if own:
-            gmsh.finalize()
-
-
-def _check_quads(label: str, surfaces: Sequence[int] = (-1,)) -> None:
-    """Refuses any 2D element of the ``surfaces`` but the 4-node quadrilateral."""
-    m = gmsh.model.mesh
-    cells = [(t, len(e)) for s in surfaces for t, e in zip(*m.getElements(2, s)[:2], strict=True)]
-    if bad := ", ".join(f"{n} {m.getElementProperties(t)[0]!r}" for t, n in cells if t != QUAD):
-        raise ConfigError(f"{label}: cells must be 4-node quadrilaterals, found {bad}")
-
-
-def _mesh_on_root(comm: MPI.Comm, label: str, build: Callable, options=None) -> SolidMesh:
-    """``build()`` fills a fresh model on rank 0; the mesh is distributed from there."""
-    with _gmsh_model(label, options) if comm.rank == 0 else contextlib.nullcontext():
-        error = None
-        if comm.rank == 0:
-            try:
-                build()
-                gmsh.model.mesh.renumberNodes()  # model_to_mesh needs the nodes 1..N
-            except ConfigError as e:
-                error = (ConfigError, str(e))
-            except Exception as e:  # every rank must learn of it
-                error = (RuntimeError, f"{label}: gmsh failed: {' '.join(str(e).split())}")
-        error = comm.bcast(error, root=0)
-        if error is not None:
-            raise error[0](error[1])
-        data = model_to_mesh(gmsh.model, comm, 0, gdim=2)
-    tags, none = data.facet_tags, np.zeros(0, dtype=np.int32)  # None: no physical curves
-    tags = dmesh.meshtags(data.mesh, 1, none, none) if tags is None else tags
-    parts = {n: int(t) for n, (d, t) in data.physical_groups.items() if d == 1 and n}
-    return SolidMesh(data.mesh, tags, parts)
 
 
 def _number(value: Any, what: str, positive: bool = False) -> float:
@@ -142,40 +67,6 @@ def _point(value: Any, what: str) -> tuple[float, float]:
     if not (isinstance(value, Sequence | np.ndarray) and len(value) == 2):
         raise ConfigError(f"{what} = {value!r}: must be two numbers (x, y)")
     return _number(value[0], f"{what}[0]"), _number(value[1], f"{what}[1]")
-
-
-class Shape:
-    """A solid shape (the base class); ``name`` is the solid's name."""
-
-    name, kind = "solid", "shape"
-
-    def mesh(self, comm: MPI.Comm) -> SolidMesh:
-        """The quadrilateral mesh with its boundary parts (collective)."""
-        raise NotImplementedError
-
-    def occ(self) -> int:
-        """Adds the surface to the current ``gmsh.model.occ`` (no synchronize); its tag."""
-        raise NotImplementedError
-
-    def contains(self, x: Points) -> Bools:
-        """Whether the points ``x`` (shape ``(n, 2)``) lie in the closed shape."""
-        raise NotImplementedError
-
-    def bounds(self) -> Box:
-        """The bounding box ``((xmin, ymin), (xmax, ymax))``."""
-        raise NotImplementedError
-
-    def area(self) -> float:
-        """The exact area of the geometric shape."""
-        raise NotImplementedError
-
-    @property
-    def _label(self) -> str:
-        return f"{self.kind} {self.name!r}"
-
-    def _tol(self) -> float:
-        (x0, y0), (x1, y1) = self.bounds()
-        return 1e-10 * max(x1 - x0, y1 - y0)
 
 
 class Rectangle(Shape):
@@ -272,13 +163,13 @@ class Ellipse(Shape):
                 gmsh.model.addPhysicalGroup(1, cs, tag=tag, name=part)
             gmsh.model.addPhysicalGroup(2, [surface], tag=1, name=self.name)
             gmsh.model.mesh.generate(2)
-            _check_quads(f"{self._label} (h = {self.h:g})")
+            check_quads(f"{self._label} (h = {self.h:g})")
 
         size = {"Mesh.MeshSizeMin": self.h, "Mesh.MeshSizeMax": self.h}
         if self.nodes == "eccentric" and self.a != self.b:
             size = {"Mesh.MeshSizeMin": 0.0, "Mesh.MeshSizeMax": 1e22}
-            return _mesh_on_root(comm, self._label, self._eccentric(build), QUAD_OPTIONS | size)
-        return _mesh_on_root(comm, self._label, build, QUAD_OPTIONS | size)
+            return mesh_on_root(comm, self._label, self._eccentric(build), QUAD_OPTIONS | size)
+        return mesh_on_root(comm, self._label, build, QUAD_OPTIONS | size)
 
     def _eccentric(self, build: Callable) -> Callable:
         """``build`` with a size callback: boundary nodes evenly spaced in the eccentric angle.
@@ -378,145 +269,6 @@ class HalfDisk(Disk):
         return 0.5 * math.pi * self.radius**2
 
 
-class MshFile(Shape):
-    """A user's gmsh ``.msh`` file: a 2D mesh of 4-node quadrilaterals.
-
-    The physical surface(s) are the solid, the physical curves its facet parts by name.
-    :meth:`occ`, :meth:`contains`, :meth:`bounds` and :meth:`area` use the polygon(s)
-    of the mesh's boundary loops (:meth:`outline`), read on the calling process.
-
-    Args:
-        path: The ``.msh`` file (missing or not ``.msh``: :class:`ConfigError`).
-        name: The solid's name (default: the file's stem).
-        require: Physical curve groups that must be there (e.g. ``("base",)``).
-    """
-
-    def __init__(self, path: str | Path, name: str | None = None, require: Sequence[str] = ()):
-        self.path = Path(path)
-        self.name = name if name is not None else self.path.stem
-        if not self.path.is_file():
-            raise ConfigError(f"{self._label}: no such file")
-        if self.path.suffix.lower() != ".msh":
-            raise ConfigError(f"{self._label}: must be a gmsh .msh file")
-        self.require = (require,) if isinstance(require, str) else tuple(require)
-        self._loops: tuple[list[Points], list[int]] | None = None
-
-    @property
-    def _label(self) -> str:
-        return f"mesh file {str(self.path)!r}"
-
-    def _load(self) -> list[int]:
-        """Merges the file into the current (fresh) model, checks it; its physical surfaces."""
-        label, model = self._label, gmsh.model
-        try:
-            with open(self.path, "rb") as f:
-                msh = f.read(256).lstrip().startswith(b"$MeshFormat")
-            if msh:  # else gmsh would run it as a script
-                gmsh.merge(str(self.path))
-        except Exception as e:
-            why = " ".join(str(e).split())
-            raise ConfigError(f"{label}: cannot be read as a gmsh mesh ({why})") from None
-        if not msh:
-            raise ConfigError(f"{label}: not a gmsh .msh file (no $MeshFormat header)")
-        dims = {model.mesh.getElementProperties(t)[1] for t in model.mesh.getElementTypes()}
-        if max(dims, default=0) == 3 or model.getPhysicalGroups(3):
-            raise ConfigError(f"{label}: is a 3D mesh (volume cells); a solid must be 2D")
-        x = model.mesh.getNodes()[1].reshape(-1, 3)
-        if x.size and np.abs(x[:, 2]).max() > 1e-10 * np.ptp(x[:, :2], axis=0).max():
-            raise ConfigError(f"{label}: is not a 2D mesh (its nodes are not all at z = 0)")
-        groups = model.getPhysicalGroups(2)
-        surfaces = [e for _, t in groups for e in model.getEntitiesForPhysicalGroup(2, t)]
-        if not surfaces:
-            raise ConfigError(f"{label}: has no physical surface (the solid)")
-        _check_quads(label, surfaces)
-        curves = [model.getPhysicalName(1, t) for _, t in model.getPhysicalGroups(1)]
-        for part in (p for p in self.require if p not in curves):
-            has = ", ".join(repr(n) for n in sorted(filter(None, curves))) or "none"
-            raise ConfigError(f"{label}: has no physical curve group {part!r} (it has: {has})")
-        return surfaces
-
-    def mesh(self, comm: MPI.Comm) -> SolidMesh:
-        """The file's mesh from rank 0 (collective; a bad file: ConfigError on every rank)."""
-        return _mesh_on_root(comm, self._label, self._load)
-
-    def outline(self) -> tuple[list[Points], list[int]]:
-        """The mesh's boundary loops and how many other loops enclose each (even: outer)."""
-        if self._loops is None:
-            with _gmsh_model("outline"):
-                surfaces = self._load()
-                tags, x, _ = gmsh.model.mesh.getNodes()
-                xy = np.zeros((int(tags.max()) + 1, 2))
-                xy[tags.astype(np.int64)] = x.reshape(-1, 3)[:, :2]
-                cells = [n for s in surfaces for n in gmsh.model.mesh.getElements(2, s)[2]]
-            quads = np.concatenate(cells).astype(np.int64).reshape(-1, 4)
-            edges = np.sort(np.stack([quads, np.roll(quads, -1, axis=1)], axis=-1).reshape(-1, 2))
-            uniq, counts = np.unique(edges, axis=0, return_counts=True)
-            nbrs: dict[int, list[int]] = {}
-            for a, b in uniq[counts == 1].tolist():  # the boundary edges
-                nbrs.setdefault(a, []).append(b)
-                nbrs.setdefault(b, []).append(a)
-            if any(len(n) != 2 for n in nbrs.values()):
-                raise ConfigError(f"{self._label}: its boundary is not simple closed loops")
-            loops, todo = [], set(nbrs)
-            while todo:  # walk each loop from any of its nodes back to it
-                loop = [start := todo.pop(), nbrs[start][0]]
-                while loop[-1] != start:
-                    loop.append(next(n for n in nbrs[loop[-1]] if n != loop[-2]))
-                todo -= set(loop)
-                loops.append(xy[loop[:-1]])
-
-            def enclosing(p: Points) -> int:
-                return sum(_inside(p[:1], q, np.roll(q, -1, 0))[0] for q in loops if q is not p)
-
-            self._loops = (loops, [enclosing(p) for p in loops])
-        return self._loops
-
-    def occ(self) -> int:
-        """Adds the polygon of the boundary loops (one piece, any holes); returns its tag."""
-        loops, depth = self.outline()
-        outer = [i for i, d in enumerate(depth) if d % 2 == 0]
-        if len(outer) != 1:
-            raise ConfigError(f"{self._label}: has {len(outer)} separate pieces; occ() needs one")
-        occ, wires = gmsh.model.occ, []
-        for i in outer + [i for i, d in enumerate(depth) if d == 1]:
-            pts = [occ.addPoint(float(a), float(b), 0.0) for a, b in loops[i]]
-            lines = [occ.addLine(pts[k - 1], pts[k]) for k in range(len(pts))]
-            wires.append(occ.addCurveLoop(lines))
-        return occ.addPlaneSurface(wires)
-
-    def contains(self, x: Points) -> Bools:  # noqa: D102
-        x, loops = np.asarray(x, dtype=float).reshape(-1, 2), self.outline()[0]
-        p, q = np.concatenate(loops), np.concatenate([np.roll(lp, -1, axis=0) for lp in loops])
-        d, out, tol = q - p, np.zeros(len(x), dtype=bool), self._tol()
-        for i in range(0, len(x), 512):
-            r = x[i : i + 512, None, :] - p  # and the points within tol of an edge:
-            t = np.clip(np.sum(r * d, axis=-1) / np.sum(d * d, axis=-1), 0, 1)
-            near = (np.linalg.norm(r - t[..., None] * d, axis=-1) <= tol).any(axis=1)
-            out[i : i + 512] = _inside(x[i : i + 512], p, q) | near
-        return out
-
-    def bounds(self) -> Box:  # noqa: D102
-        v = np.concatenate(self.outline()[0])
-        return tuple(v.min(axis=0).tolist()), tuple(v.max(axis=0).tolist())
-
-    def area(self) -> float:
-        """The area of the polygon(s): of the mesh, as the file knows no other geometry."""
-        loops, depth = self.outline()
-        twice = [
-            np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]) for p in loops
-        ]
-        return float(sum(abs(a) * (-1) ** d for a, d in zip(twice, depth, strict=True))) / 2
-
-
-def _inside(x: Points, p: Points, q: Points) -> Bools:
-    """Even-odd rule: the points ``x`` inside the polygon(s) of the edges ``p -> q``."""
-    px, py = x[:, None, 0], x[:, None, 1]
-    crosses = (p[:, 1] > py) != (q[:, 1] > py)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xs = p[:, 0] + (py - p[:, 1]) * (q[:, 0] - p[:, 0]) / (q[:, 1] - p[:, 1])
-    return np.count_nonzero(crosses & (px < xs), axis=1) % 2 == 1
-
-
 def write_rectangle_msh(path: str | Path, corners: Sequence[Sequence[float]], cells: Sequence[int]):
     """Writes the rectangle as a gmsh ``.msh`` (format 4.1) of transfinite quadrilaterals.
 
@@ -526,7 +278,7 @@ def write_rectangle_msh(path: str | Path, corners: Sequence[Sequence[float]], ce
     """
     shape = Rectangle(corners, cells)
     (x0, y0), (x1, y1) = shape.corners
-    with _gmsh_model("rectangle-msh", QUAD_OPTIONS | {"Mesh.MshFileVersion": 4.1}):
+    with gmsh_model("rectangle-msh", QUAD_OPTIONS | {"Mesh.MshFileVersion": 4.1}):
         s, part = shape.occ(), {}
         gmsh.model.occ.synchronize()
         curves = [abs(c) for _, c in gmsh.model.getBoundary([(2, s)], oriented=False)]
@@ -541,5 +293,5 @@ def write_rectangle_msh(path: str | Path, corners: Sequence[Sequence[float]], ce
             gmsh.model.addPhysicalGroup(1, [c for c in curves if part[c] == name], tag, name=name)
         gmsh.model.addPhysicalGroup(2, [s], 1, name="solid")
         gmsh.model.mesh.generate(2)
-        _check_quads(f"mesh file {str(path)!r}")
+        check_quads(f"mesh file {str(path)!r}")
         gmsh.write(str(path))

@@ -55,7 +55,7 @@ from dolfinx import default_scalar_type, fem
 from fsi_dlm.errors import ConfigError
 from fsi_dlm.forms.polymer import gradient_projection, polymer_load, polymer_stress
 from fsi_dlm.physics.conformation import ConformationMonitor, inside_solids
-from fsi_dlm.spec.problem import Param
+from fsi_dlm.spec.params import Param
 
 __all__ = [
     "MODELS",

@@ -28,29 +28,24 @@ reference, studies or cli.
 from fsi_dlm.errors import ConfigError
 from fsi_dlm.geometry import shapes
 from fsi_dlm.geometry.meshes import Marker, parse_mesh, side, tag_boundaries
-from fsi_dlm.geometry.shapes import Disk, Ellipse, HalfDisk, MshFile, Rectangle, Shape
+from fsi_dlm.geometry.msh_file import MshFile
+from fsi_dlm.geometry.shape import Shape
+from fsi_dlm.geometry.shapes import Disk, Ellipse, HalfDisk, Rectangle
 from fsi_dlm.physics.polymer import parameters as fluid_model_parameters
 from fsi_dlm.problems.loader import BUILTIN, describe, load, plain, resolve
 from fsi_dlm.problems.parameters import Parameters, load_toml
-from fsi_dlm.spec.problem import (
-    SETS,
+from fsi_dlm.spec.conditions import (
     Boundary,
-    Fluid,
     Free,
     NoSlip,
     Paired,
-    Param,
     Periodic,
     Pressure,
-    Setup,
-    Solid,
     Traction,
     Velocity,
-    check_value,
-    msh_fluid,
-    rectangle_fluid,
-    solid,
 )
+from fsi_dlm.spec.params import Param, check_value
+from fsi_dlm.spec.problem import SETS, Fluid, Setup, Solid, msh_fluid, rectangle_fluid, solid
 
 __all__ = [
     "BUILTIN",

@@ -99,8 +99,8 @@ def build(p, comm) -> Setup:
     boundary included. Pinned on its whole boundary, the incompressible solid's
     pressure would be defined only up to a constant (a singular system); half is
     enough to hold a disk this stiff (``E = 1e6``: K changes by 6e-6 relative
-    to ``E = 1e8``). The engine adds the polymer stress (:mod:`fsi_dlm.physics.polymer`, staggered) for
-    ``fluid_model = oldroyd-b``.
+    to ``E = 1e8``). The engine adds the polymer stress (:mod:`fsi_dlm.physics.polymer`,
+    staggered) for ``fluid_model = oldroyd-b``.
     """
     from fsi_dlm.problems import shapes
 

@@ -22,7 +22,7 @@ from types import ModuleType
 from typing import Any
 
 from fsi_dlm.errors import ConfigError
-from fsi_dlm.spec.problem import Param, check_value
+from fsi_dlm.spec.params import Param, check_value
 
 __all__ = ["BUILTIN", "add_arguments", "describe", "load", "main", "plain", "resolve"]
 
@@ -42,8 +42,8 @@ _loaded: dict[str, ModuleType] = {}
 REQUIRED = {
     "NAME": "its name (a string)",
     "DESCRIPTION": "one line (a string)",
-    "PARAMETERS": "a list of fsi_dlm.spec.problem.Param",
-    "build": "a function build(p, comm) -> fsi_dlm.spec.problem.Setup",
+    "PARAMETERS": "a list of fsi_dlm.problems.Param",
+    "build": "a function build(p, comm) -> fsi_dlm.problems.Setup",
 }
 
 
@@ -100,9 +100,7 @@ def load(name_or_path: str) -> ModuleType:
         )
     params = module.PARAMETERS
     if not isinstance(params, (list, tuple)) or not all(isinstance(p, Param) for p in params):
-        raise ConfigError(
-            f"problem = {key!r}: PARAMETERS must be a list of fsi_dlm.spec.problem.Param"
-        )
+        raise ConfigError(f"problem = {key!r}: PARAMETERS must be a list of fsi_dlm.problems.Param")
     if not callable(module.build):
         raise ConfigError(f"problem = {key!r}: build must be a function build(p, comm)")
     from fsi_dlm.physics.polymer import with_fluid_model

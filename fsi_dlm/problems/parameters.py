@@ -104,7 +104,7 @@ class Parameters:
             return values[name]
         for param in self.module().PARAMETERS:
             if param.name == name:
-                from fsi_dlm.spec.problem import check_value
+                from fsi_dlm.spec.params import check_value
 
                 return check_value(param, param.default) if param.default is not None else None
         raise AttributeError(f"{type(self).__name__} of problem {self.problem!r} has no {name!r}")

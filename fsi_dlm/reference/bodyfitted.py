@@ -55,7 +55,8 @@ from fsi_dlm.errors import ConfigError
 from fsi_dlm.forms import elasticity_blocks, stokes_blocks
 from fsi_dlm.reference.common import _block_vector, _parent_dofs, _solve
 from fsi_dlm.reference.mesh import OUTER, create_mesh, facets_on, length, segments, size_of
-from fsi_dlm.spec.problem import NoSlip, Paired, Periodic, Pressure, Setup, Traction, Velocity
+from fsi_dlm.spec.conditions import NoSlip, Paired, Periodic, Pressure, Traction, Velocity
+from fsi_dlm.spec.problem import Setup
 from fsi_dlm.timing import Timings
 
 __all__ = ["P2_ORDER", "SolidResult", "solve"]

@@ -69,7 +69,8 @@ from fsi_dlm.geometry.shapes import Ellipse
 from fsi_dlm.reference.bodyfitted import SolidResult, _gather_p2
 from fsi_dlm.reference.common import _PREFIX, _block_vector, _parent_dofs, _solve
 from fsi_dlm.reference.mesh import OUTER, create_mesh, facets_on, segments, size_of
-from fsi_dlm.spec.problem import NoSlip, Setup, Solid, Velocity
+from fsi_dlm.spec.conditions import NoSlip, Velocity
+from fsi_dlm.spec.problem import Setup, Solid
 from fsi_dlm.timing import Timings
 
 __all__ = [

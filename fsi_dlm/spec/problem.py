@@ -13,7 +13,7 @@ A *problem* is one Python module (the built-in ones live in
 ``DESCRIPTION``
     One line, shown by ``python -m fsi_dlm problems``.
 ``PARAMETERS``
-    A list of :class:`Param`: each becomes an option ``--name`` of
+    A list of :class:`~fsi_dlm.spec.params.Param`: each becomes an option ``--name`` of
     ``python -m fsi_dlm run --problem ...`` and a key of the ``[problem]``
     table of the TOML configuration, with its default and help text.
 ``build(p, comm) -> Setup``
@@ -25,15 +25,18 @@ A *problem* is one Python module (the built-in ones live in
     :class:`fsi_dlm.errors.ConfigError` naming the bad value.
 
 The DLM/FD engine (:mod:`fsi_dlm.engine.solver`) reads only the :class:`Setup`; it
-knows no particular geometry. Boundary parts are selected by a marker
-function of the coordinates (as ``dolfinx.mesh.locate_entities_boundary``
-takes) or by the tag of a gmsh physical group, so that the body-fitted
-reference (:mod:`fsi_dlm.reference.channel_bar`) can find the same parts on its own mesh.
+knows no particular geometry. This module holds :class:`Fluid`, :class:`Solid`
+and :class:`Setup` and the helpers that build them (:func:`rectangle_fluid`,
+:func:`msh_fluid`, :func:`solid`). The boundary conditions and
+:class:`~fsi_dlm.spec.conditions.Boundary` are defined in
+:mod:`fsi_dlm.spec.conditions` and re-exported here, with the checks
+:func:`check_setup` and :func:`check_memory` of :mod:`fsi_dlm.geometry.checks`,
+so that the engine reads everything of a setup as ``problem.<name>``; the
+parameters (:class:`~fsi_dlm.spec.params.Param`) are in :mod:`fsi_dlm.spec.params`.
 """
 
 import dataclasses
-import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -45,17 +48,27 @@ import numpy.typing as npt
 from dolfinx import mesh as dmesh
 from fsi_dlm.errors import ConfigError
 from fsi_dlm.geometry.checks import check_memory, check_setup, estimate_unknowns
-from fsi_dlm.geometry.meshes import Marker, parse_mesh, tag_boundaries
+from fsi_dlm.geometry.meshes import tag_boundaries
+from fsi_dlm.spec.conditions import (
+    Boundary,
+    Condition,
+    Free,
+    NoSlip,
+    Paired,
+    Periodic,
+    Pressure,
+    Traction,
+    Velocity,
+)
 
 __all__ = [
+    "SETS",
     "Boundary",
     "Fluid",
     "Free",
     "NoSlip",
     "Paired",
-    "Param",
     "Periodic",
-    "SETS",
     "Pressure",
     "Setup",
     "Solid",
@@ -63,220 +76,12 @@ __all__ = [
     "Velocity",
     "check_memory",
     "check_setup",
-    "check_value",
     "msh_fluid",
     "rectangle_fluid",
     "solid",
 ]
 
 
-# -- parameters ------------------------------------------------------------------------
-#: Kinds of :class:`Param` and what each accepts.
-KINDS = {
-    "float": "a number",
-    "positive": "a positive number",
-    "int": "an integer",
-    "count": "a positive integer",
-    "mesh": "two positive integers as NXxNY",
-    "size": "two positive numbers as LxH",
-    "bool": "true or false",
-    "str": "a string",
-    "path": "a file path",
-    "choice": "one of the listed values",
-}
-
-
-@dataclasses.dataclass(frozen=True)
-class Param:
-    """A parameter of a problem.
-
-    Attributes:
-        name: Python name (``bar_width``); the option is ``--bar-width``.
-        default: Default value (``None``: unset, allowed for ``path`` only).
-        help: One line for ``--help``.
-        kind: One of :data:`KINDS` (``positive`` by default).
-        choices: Allowed values of a ``choice``.
-    """
-
-    name: str
-    default: Any
-    help: str
-    kind: str = "positive"
-    choices: tuple[str, ...] = ()
-
-    def __post_init__(self):
-        if self.kind not in KINDS:
-            raise ValueError(f"Param {self.name!r}: unknown kind {self.kind!r}")
-
-    @property
-    def option(self) -> str:
-        """The command-line option, ``--bar-width`` for ``bar_width``."""
-        return "--" + self.name.replace("_", "-")
-
-
-def check_value(param: Param, value: Any) -> Any:
-    """``value`` converted to the parameter's kind.
-
-    Raises:
-        ConfigError: Naming the parameter and the value if it does not fit.
-    """
-    kind, name = param.kind, param.name
-    what = "a number" if kind in ("float", "positive") else KINDS[kind]
-    bad = ConfigError(f"{name} = {value!r}: must be {what}")
-    if kind == "mesh":
-        return parse_mesh(value, name)
-    if kind == "size":
-        parts = list(value) if isinstance(value, (list, tuple)) else str(value).lower().split("x")
-        try:
-            size = tuple(float(v) for v in parts)
-        except ValueError:
-            raise bad from None
-        if len(size) != 2 or not all(math.isfinite(v) and v > 0 for v in size):
-            raise bad
-        return size
-    if kind in ("float", "positive"):
-        if isinstance(value, bool):
-            raise bad
-        try:
-            x = float(value)
-        except (TypeError, ValueError):
-            raise bad from None
-        if not math.isfinite(x) or (kind == "positive" and x <= 0):
-            raise ConfigError(
-                f"{name} = {x!r}: must be finite" + (" and positive" if kind == "positive" else "")
-            )
-        return x
-    if kind in ("int", "count"):
-        if isinstance(value, bool):
-            raise bad
-        if isinstance(value, str) and value.strip().lstrip("-").isdigit():
-            value = int(value)
-        if not isinstance(value, int) or (kind == "count" and value < 1):
-            raise bad
-        return int(value)
-    if kind == "bool":
-        if isinstance(value, str) and value.lower() in ("true", "false"):
-            return value.lower() == "true"
-        if not isinstance(value, bool):
-            raise bad
-        return value
-    if kind == "choice":
-        if value not in param.choices:
-            raise ConfigError(f"{name} = {value!r}: must be one of {', '.join(param.choices)}")
-        return value
-    if kind == "path":
-        if value is None or value == "":
-            return None
-        return Path(str(value))
-    return str(value)
-
-
-# -- fluid boundary conditions -----------------------------------------------------------
-@dataclasses.dataclass(frozen=True)
-class NoSlip:
-    """A fixed wall: ``v = 0``."""
-
-
-@dataclasses.dataclass(frozen=True)
-class Velocity:
-    """A prescribed velocity: a constant vector (a moving wall) or a profile ``f(x)``.
-
-    Attributes:
-        value: ``(vx, vy)``, or a function of the points ``x`` (shape
-            ``(3, n)``) returning the velocity there, shape ``(2, n)`` (as
-            ``dolfinx.fem.Function.interpolate`` takes).
-    """
-
-    value: Sequence[float] | Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]]
-
-
-@dataclasses.dataclass(frozen=True)
-class Traction:
-    """A prescribed traction ``sigma_f n = t`` (a constant vector)."""
-
-    value: Sequence[float]
-
-
-@dataclasses.dataclass(frozen=True)
-class Pressure:
-    """A prescribed normal stress ``sigma_f n = -p n``: a pressure (drop) on an inlet."""
-
-    value: float
-
-
-@dataclasses.dataclass(frozen=True)
-class Free:
-    """Free outflow: zero traction, the natural condition of the Stokes form."""
-
-
-@dataclasses.dataclass(frozen=True)
-class Periodic:
-    """This part is the periodic image of ``partner``: ``v(x) = v(x - d - s(t) e_t) + jump``.
-
-    The two parts are opposite sides of a rectangular fluid domain, each a
-    whole side: this one at the larger coordinate along their normal axis
-    (``d`` the distance between them), the partner (condition
-    :class:`Paired`) at the smaller. A sliding pair (Lees-Edwards: the image
-    moves past its partner) has the tangential shift ``s(t) = shift + rate
-    t`` (modulo the side's length, the other pair's period); the engine then
-    pairs the sides by L2 projection (``pairing = "mortar"``,
-    :mod:`fsi_dlm.fem.periodic`), which is exact for the linear shear at any
-    shift and conserves the flux, or nodally (``"nodal"``: each image node
-    takes the partner's trace at its shifted point, so the two traces agree
-    exactly at the image's nodes, but not between them, and the linear shear
-    is not exact unless the shift is a multiple of the cell size).
-    The discontinuous pressure needs no condition; with no natural boundary
-    left its constant is fixed by a zero mean (as in a closed box).
-
-    Attributes:
-        partner: The name of the :class:`Paired` part opposite.
-        shift: Tangential shift at ``t = 0``.
-        rate: Its rate of change (``gamma H`` for a sliding frame), 0 for none.
-        jump: Velocity added across the pair (``(gamma H, 0)``), or None.
-        pairing: How a sliding pair is paired: ``"mortar"`` (L2 projection)
-            or ``"nodal"`` (interpolation at the shifted nodes); a pair that
-            does not slide is paired nodally either way (the two coincide).
-    """
-
-    partner: str
-    shift: float = 0.0
-    rate: float = 0.0
-    jump: Sequence[float] | None = None
-    pairing: str = "mortar"
-
-    @property
-    def sliding(self) -> bool:
-        """Whether the image slides (a shift or a rate)."""
-        return self.shift != 0.0 or self.rate != 0.0
-
-
-@dataclasses.dataclass(frozen=True)
-class Paired:
-    """The partner of a :class:`Periodic` part: its values are copied to the image side."""
-
-
-Condition = NoSlip | Velocity | Traction | Pressure | Free | Periodic | Paired
-
-
-@dataclasses.dataclass(frozen=True)
-class Boundary:
-    """A named part of the fluid boundary and its condition.
-
-    Attributes:
-        name: The part's name (``inlet``, ``wall``, ...).
-        condition: What holds there.
-        marker: ``marker(x) -> bool`` over points ``x`` of shape ``(3, n)``:
-            which boundary facets belong to the part (all their vertices).
-        tag: Or the facet tag (gmsh physical group) of the part.
-    """
-
-    name: str
-    condition: Condition
-    marker: Marker | None = None
-    tag: int | None = None
-
-
-# -- the setup -------------------------------------------------------------------------
 @dataclasses.dataclass
 class Fluid:
     """The fluid domain: the mesh covering all of it (the fictitious domain), its boundary.
@@ -444,7 +249,7 @@ def msh_fluid(
     Note:
         Collective.
     """
-    from fsi_dlm.geometry.shapes import MshFile
+    from fsi_dlm.geometry.msh_file import MshFile
 
     # read and checked (a 2D quadrilateral mesh, the named groups) as a solid's file is
     mesh = MshFile(path, name="fluid", require=tuple(conditions)).mesh(comm)

@@ -26,16 +26,8 @@ from mpi4py import MPI
 
 from fsi_dlm.problems.parameters import Parameters
 from fsi_dlm.errors import ConfigError
-from fsi_dlm.spec.problem import (
-    Boundary,
-    Free,
-    NoSlip,
-    Pressure,
-    Setup,
-    Solid,
-    Velocity,
-    rectangle_fluid,
-)
+from fsi_dlm.spec.conditions import Boundary, Free, NoSlip, Pressure, Velocity
+from fsi_dlm.spec.problem import Setup, Solid, rectangle_fluid
 from fsi_dlm.geometry.shapes import Rectangle
 from fsi_dlm.engine.solver import DLMSolver
 

@@ -25,15 +25,9 @@ import pytest
 import ufl
 from dolfinx import fem, mesh
 from fsi_dlm.errors import ConfigError
-from fsi_dlm.geometry.shapes import (
-    Disk,
-    Ellipse,
-    HalfDisk,
-    MshFile,
-    Rectangle,
-    SolidMesh,
-    write_rectangle_msh,
-)
+from fsi_dlm.geometry.msh_file import MshFile
+from fsi_dlm.geometry.shape import SolidMesh
+from fsi_dlm.geometry.shapes import Disk, Ellipse, HalfDisk, Rectangle, write_rectangle_msh
 
 COMM = MPI.COMM_WORLD
 CORNERS, CELLS = ((0.4, 0.0), (0.6, 0.8)), (4, 16)

@@ -193,7 +193,7 @@ def test_bad_fluid_model_on_other_problems(root, capsys, argv, word):
 
 
 USER_PROBLEM = """
-from fsi_dlm.spec.problem import Param
+from fsi_dlm.spec.params import Param
 from fsi_dlm.problems import channel_bar
 
 NAME = "user-bar"

@@ -27,15 +27,8 @@ from fsi_dlm.engine.solver import DLMSolver
 from fsi_dlm.errors import ConfigError
 from fsi_dlm.problems.parameters import Parameters
 from fsi_dlm.simulation.case import run_case
-from fsi_dlm.spec.problem import (
-    Boundary,
-    NoSlip,
-    Paired,
-    Periodic,
-    Setup,
-    Velocity,
-    rectangle_fluid,
-)
+from fsi_dlm.spec.conditions import Boundary, NoSlip, Paired, Periodic, Velocity
+from fsi_dlm.spec.problem import Setup, rectangle_fluid
 
 
 def _error(solver: DLMSolver, exact) -> tuple[float, float]:
@@ -353,7 +346,7 @@ def test_stiff_disk_across_the_sliding_boundary(tempdir):
 
 BAD_PROBLEM = """
 import numpy as np
-from fsi_dlm.spec.problem import Boundary, NoSlip, Paired, Param, Periodic, Setup, rectangle_fluid
+from fsi_dlm.problems import Boundary, NoSlip, Paired, Param, Periodic, Setup, rectangle_fluid
 
 NAME = "bad-periodic"
 DESCRIPTION = "a periodic outlet paired with the wall"

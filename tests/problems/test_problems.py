@@ -191,7 +191,8 @@ def test_gmsh_bar_reproduces_builtin(tempdir):
 # -- bad input -------------------------------------------------------------------------------
 OUTSIDE = """
 import numpy as np
-from fsi_dlm.problems import Boundary, Free, NoSlip, Param, Pressure, Rectangle, Setup, Solid, rectangle_fluid
+from fsi_dlm.problems import Boundary, Free, NoSlip, Param, Pressure, Rectangle, Setup, Solid
+from fsi_dlm.problems import rectangle_fluid
 NAME, DESCRIPTION, PARAMETERS = "bad", "bad solids", []
 BOXES = {boxes}
 def build(p, comm):
@@ -334,7 +335,7 @@ def test_gmsh_fluid_mesh_reproduces_builtin(set_, tempdir):
 
 
 def test_gmsh_fluid_mesh_missing_group(tempdir):
-    from fsi_dlm.spec.problem import NoSlip, msh_fluid
+    from fsi_dlm.problems import NoSlip, msh_fluid
 
     msh = tempdir / "channel.msh"
     if COMM.rank == 0:

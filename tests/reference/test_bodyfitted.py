@@ -3,7 +3,8 @@
 # This file is part of fsi_dlm
 #
 # SPDX-License-Identifier:    MIT
-"""The generic body-fitted reference (fsi_dlm.reference.bodyfitted) and ``compare`` (fsi_dlm.reference.compare).
+"""The generic body-fitted reference (fsi_dlm.reference.bodyfitted) and ``compare``
+(fsi_dlm.reference.compare).
 
 Every result is global (the same on all ranks; gmsh meshes on rank 0 only),
 so the file also passes under ``mpirun -n 2 python -m mpi4py -m pytest``.
@@ -36,17 +37,8 @@ from fsi_dlm.reference.bodyfitted import solve
 from fsi_dlm.reference.compare import compare, evaluate_p2
 from fsi_dlm.errors import ConfigError
 from fsi_dlm.problems.parameters import Parameters
-from fsi_dlm.spec.problem import (
-    Boundary,
-    Free,
-    NoSlip,
-    Pressure,
-    Setup,
-    Solid,
-    Traction,
-    Velocity,
-    rectangle_fluid,
-)
+from fsi_dlm.spec.conditions import Boundary, Free, NoSlip, Pressure, Traction, Velocity
+from fsi_dlm.spec.problem import Setup, Solid, rectangle_fluid
 from fsi_dlm.geometry.meshes import side
 from fsi_dlm.reference.channel_bar import solve_reference
 from fsi_dlm.geometry.shapes import Rectangle
