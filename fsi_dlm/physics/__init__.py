@@ -6,6 +6,7 @@
 """The physical models as they enter the engine: the fluid and the solids.
 
 :mod:`~fsi_dlm.physics.fluid` (Stokes: spaces, boundary conditions, blocks),
+:mod:`~fsi_dlm.physics.periodic_fluid` (its periodic and sliding parts),
 :mod:`~fsi_dlm.physics.solid` (Hookean solids and their coupling points),
 :mod:`~fsi_dlm.physics.hyperelastic` (the incompressible neo-Hookean solid),
 :mod:`~fsi_dlm.physics.polymer` and :mod:`~fsi_dlm.physics.conformation`

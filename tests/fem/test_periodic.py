@@ -7,7 +7,7 @@ force (Q2 rate), the sliding pairing with a jump (exact reproduction of Q2
 fields), the structure of ``P`` and serial = parallel.
 
 The solves use shifts that are multiples of the cell size (a conforming
-pairing; see :mod:`fsi_dlm.fem.periodic` for the others). The bi-periodic velocity
+pairing; see :mod:`fsi_dlm.fem.sliding` for the others). The bi-periodic velocity
 keeps its constant mode (no wall): the origin node is fixed to the exact
 value, zero. The pressure (discontinuous, no constraint of its own) keeps its
 constant mode in every solve here: with the walls fixed and the other sides paired no
@@ -36,7 +36,9 @@ from dolfinx import default_scalar_type, fem, geometry, mesh
 from fsi_dlm.fem.assembly import coo_matrix, diagonal_matrix
 from fsi_dlm.fem.assembly import layout as assembly_layout
 from fsi_dlm.forms import body_load, stokes_blocks
-from fsi_dlm.fem.periodic import Pairing, PeriodicMap, SplitReduction, trace_jump
+from fsi_dlm.fem.pairing import Pairing, trace_jump
+from fsi_dlm.fem.periodic import PeriodicMap
+from fsi_dlm.fem.sliding import SplitReduction
 
 ETA = 0.7
 
