@@ -151,7 +151,7 @@ def green_cost(s: DLMSolver) -> dict:
     from petsc4py import PETSc
 
     from fsi_dlm.engine import schur
-    from fsi_dlm.engine.linear_system import fresh_lu
+    from fsi_dlm.engine.solver_options import fresh_lu
 
     if s.comm.size != 1:
         raise SystemExit("--green-cost: serial only")

@@ -24,12 +24,14 @@ took. While the points keep their cells, the factorised matrix is refilled
 in place (MUMPS repeats only the numerical factorisation). Each Krylov solve
 starts from the last solution plus the next change predicted from the last
 ones (:meth:`BlockSystem._extrapolate`).
+
+The strategies' PETSc options, :func:`~fsi_dlm.engine.solver_options.scoped_options`
+and :func:`~fsi_dlm.engine.solver_options.fresh_lu` are in
+:mod:`fsi_dlm.engine.solver_options`.
 """
 
-import contextlib
 import logging
 import time
-from collections.abc import Iterator
 
 from mpi4py import MPI
 from petsc4py import PETSc
@@ -37,43 +39,19 @@ from petsc4py import PETSc
 import numpy as np
 
 from fsi_dlm.engine.flat import FlatLayout, SumOperator, flat_coo
+from fsi_dlm.engine.solver_options import (
+    KRYLOV_OPTIONS,
+    SOLVER_OPTIONS,
+    fresh_lu,
+    scoped_options,
+)
 from fsi_dlm.fem import assembly
 from fsi_dlm.fem.coupling import COO
 from fsi_dlm.timing import Timings
 
-__all__ = [
-    "SOLVER_OPTIONS",
-    "BlockSystem",
-    "FlatLayout",
-    "SumOperator",
-    "fresh_lu",
-    "scoped_options",
-]
+__all__ = ["BlockSystem", "FlatLayout", "SumOperator"]
 
 logger = logging.getLogger(__name__)
-
-# ICNTL(7) = 6: QAMD ordering. The default (METIS here) spends most of a
-# factorisation in the analysis on these 2D meshes; QAMD cut the whole run by
-# 20-30 % at F(200x200) and F(400x400) (benchmarks/README.md). ICNTL(14) = 100:
-# twice MUMPS' estimated work space; with the default 20 %, F(90x90)/S(9x45)
-# on 2 processes failed with INFOG(1) = -9.
-_MUMPS = {
-    "pc_type": "lu",
-    "pc_factor_mat_solver_type": "mumps",
-    "mat_mumps_icntl_7": 6,
-    "mat_mumps_icntl_14": 100,
-}
-_KRYLOV = {"ksp_type": "fgmres", "ksp_rtol": 1e-10, "ksp_atol": 1e-50, "ksp_max_it": 60}
-
-#: PETSc options (prefix ``fsi_dlm_``) of each linear-solver strategy (``Parameters.solver``).
-SOLVER_OPTIONS: dict[str, dict[str, object]] = {
-    # a fresh MUMPS LU factorisation for every solve
-    "lu": {"ksp_type": "preonly", **_MUMPS},
-    # an earlier LU factorisation preconditions FGMRES; refactorise when it stops helping
-    "reuse": {**_KRYLOV, **_MUMPS},
-    # as "reuse", with MUMPS block low-rank compression (less memory and time on big meshes)
-    "blr": {**_KRYLOV, **_MUMPS, "mat_mumps_icntl_35": 1, "mat_mumps_cntl_7": 1e-6},
-}
 
 #: Krylov iterations above which ``reuse``/``blr`` refactorise (if that solve also
 #: took longer than the factorisation).
@@ -81,50 +59,6 @@ REFACTOR_ITERATIONS = 12
 
 #: Number of earlier changes the initial guess of a Krylov solve is predicted from.
 GUESS_CHANGES = 2
-
-
-@contextlib.contextmanager
-def scoped_options(prefix: str, options: dict[str, object]) -> Iterator[None]:
-    """Put ``options`` (under ``prefix``) in PETSc's global database for the enclosed block.
-
-    The database is process-wide: options left in it would leak into every
-    later solver of the same process (a test suite, a study). Options the
-    user already set (``PETSC_OPTIONS``, the command line) win and are kept.
-    """
-    db = PETSc.Options()
-    added = []
-    for key, value in options.items():
-        name = prefix + key
-        if not db.hasName(name):
-            db[name] = value
-            added.append(name)
-    try:
-        yield
-    finally:
-        for name in added:
-            db.delValue(name)
-
-
-def fresh_lu(A: PETSc.Mat, comm: MPI.Comm, prefix: str) -> tuple[PETSc.KSP, float]:
-    """A new direct solver of ``A`` (the ``lu`` strategy's MUMPS options under ``prefix``).
-
-    Returns:
-        The factorised KSP (the caller destroys it) and this process's seconds for the
-        factorisation (``setUp``, timed after a barrier).
-
-    Note:
-        Collective.
-    """
-    ksp = PETSc.KSP().create(comm)
-    ksp.setOptionsPrefix(prefix)
-    with scoped_options(prefix, SOLVER_OPTIONS["lu"]):
-        ksp.setFromOptions()
-        ksp.setOperators(A)
-        comm.Barrier()
-        t0 = time.perf_counter()
-        ksp.setUp()
-        seconds = time.perf_counter() - t0
-    return ksp, seconds
 
 
 def _same_indices(old: tuple | None, new: tuple) -> bool:
@@ -141,7 +75,7 @@ class BlockSystem:
         unknowns: The PETSc vectors of the unknowns, block by block (their
             local sizes define the flat numbering).
         comm: Communicator.
-        strategy: A key of :data:`SOLVER_OPTIONS`.
+        strategy: A key of :data:`~fsi_dlm.engine.solver_options.SOLVER_OPTIONS`.
         petsc_options: Extra options (prefix ``fsi_dlm_``) over the strategy's.
         timings: Where the phases ``assembly``, ``factorisation`` and ``solve`` go.
 
@@ -199,7 +133,7 @@ class BlockSystem:
         self.b = self.x.duplicate()
         self._history: list[np.ndarray] = []
         self._solves = 0
-        self.rtol = _KRYLOV["ksp_rtol"]
+        self.rtol = KRYLOV_OPTIONS["ksp_rtol"]
 
     # -- the parts -------------------------------------------------------------------------
     def set_fixed(self, key: object, blocks: list[list[PETSc.Mat | None]]) -> None:

@@ -205,6 +205,36 @@ def pseudo_time(solver, on_step=None, state: dict | None = None) -> Result:
     )
 
 
+def _solve_halving(solver, polymer, step: int, t: float, dt: float) -> tuple[float, str | None]:
+    """Solve the physical-time step ``step + 1`` from ``t``, halving ``dt`` while it fails.
+
+    At most ``MAX_HALVINGS`` times (the solver's ``dt`` follows).
+
+    Returns:
+        The ``dt`` of the solve, and None; or the last ``dt`` tried and why the step failed.
+    """
+    from fsi_dlm.engine.result import SolverError
+
+    for halving in range(MAX_HALVINGS + 1):
+        try:
+            if polymer is not None:
+                polymer.set_dt(dt)
+                polymer.set_when(t=round(t + dt, 12))
+            solver.solve(False)
+            break
+        except SolverError as e:
+            if halving == MAX_HALVINGS:
+                return dt, (
+                    f"step {step + 1} at t = {t:.6g} failed with dt = {dt:g} after "
+                    f"{MAX_HALVINGS} halvings: {e.reason}"
+                )
+            dt /= 2
+            solver.set_dt(dt)
+            if solver.comm.rank == 0:
+                logger.warning("step %d rejected (%s): dt halved to %g", step + 1, e, dt)
+    return dt, None
+
+
 def physical_time(solver, on_step=None, state: dict | None = None, stop=None) -> Result:
     """Time steps of ``dt`` from ``t = 0`` (or the checkpoint's ``t``) to ``t_end``.
 
@@ -249,26 +279,9 @@ def physical_time(solver, on_step=None, state: dict | None = None, stop=None) ->
         solver.linear.set_rtol(TIME_RTOL)
         if polymer is not None:
             polymer.begin_step()
-        for halving in range(MAX_HALVINGS + 1):
-            try:
-                if polymer is not None:
-                    polymer.set_dt(dt)
-                    polymer.set_when(t=round(t + dt, 12))
-                solver.solve(False)
-                break
-            except SolverError as e:
-                if halving == MAX_HALVINGS:
-                    return Result(
-                        False,
-                        step,
-                        tcs,
-                        f"step {step + 1} at t = {t:.6g} failed with dt = {dt:g} after "
-                        f"{MAX_HALVINGS} halvings: {e.reason}",
-                    )
-                dt /= 2
-                solver.set_dt(dt)
-                if solver.comm.rank == 0:
-                    logger.warning("step %d rejected (%s): dt halved to %g", step + 1, e, dt)
+        dt, failure = _solve_halving(solver, polymer, step, t, dt)
+        if failure is not None:
+            return Result(False, step, tcs, failure)
         change = advance(solver, False)
         if ref_norm is None:
             ref_norm = change if change > 0 else 1.0

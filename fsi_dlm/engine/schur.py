@@ -28,9 +28,9 @@ the inverse (ICNTL(30), pruned solves: 1-3.5 s for 3218^2 entries at
 F(128x64), against 4-7 ms a column for full solves; in parallel from process
 0's own factorisation of ``F``); they are kept while the points visit the same cells,
 and a point that enters a new cell adds the dofs of the cells around the
-points (``HALO``). ``F`` is symmetric, so a new column also gives the new
-row. The complement is small (1108 unknowns for 226 solid nodes: dense, the
-same on every process) and solved exactly at each Newton iterate: the
+points (:data:`fsi_dlm.engine.green.HALO`). ``F`` is symmetric, so a new column
+also gives the new row. The complement is small (1108 unknowns for 226 solid
+nodes: dense, the same on every process) and solved exactly at each Newton iterate: the
 step's first iterate factorises it (LU), the later ones take chord steps on
 the exact residual with that LU while they contract by ``CHORD_RATE``
 (Newton's fixed point, not an approximation of it); the fluid follows by
@@ -40,10 +40,10 @@ within 4e-11).
 
 :class:`FluidSchur` is used where it pays (:func:`eligible`): solids
 without fluid stress (``B_V``, ``D_V``), a small enough Schur complement and
-a symmetric ``F``.
+a symmetric ``F``. The entries of ``F^-1`` themselves are computed by its part
+:class:`fsi_dlm.engine.green.GreenColumns`.
 """
 
-import ctypes
 import logging
 import time
 
@@ -52,11 +52,11 @@ from petsc4py import PETSc
 
 import numpy as np
 
-from dolfinx import geometry
 from fsi_dlm.engine.flat import FlatLayout
-from fsi_dlm.engine.linear_system import SOLVER_OPTIONS, scoped_options
+from fsi_dlm.engine.green import GreenColumns, gather
+from fsi_dlm.engine.green import _get_inverse_function as _get_inverse_function  # for benchmarks
+from fsi_dlm.engine.solver_options import SOLVER_OPTIONS, scoped_options
 from fsi_dlm.fem import assembly
-from fsi_dlm.fem.coupling import _dof_indices
 from fsi_dlm.physics.hyperelastic import csr_coo
 
 __all__ = ["MAX_GREEN", "MAX_SCHUR", "FluidSchur", "SchurSizeError", "eligible"]
@@ -73,12 +73,6 @@ MAX_GREEN = 6000
 #: steps on the exact residual: the same fixed point) while each change is below this fraction
 #: of the one before; else the next iterate factorises afresh.
 CHORD_RATE = 0.01
-#: When the points reach dofs without columns, the columns of every dof of the cells whose
-#: boxes, widened by this many cell sizes, hold a point are added (a particle turning in
-#: place then needs no more).
-HALO = 0.5
-#: Columns of ``F^-1`` computed in one batched solve (memory: two dense blocks of this width).
-BATCH = 128
 
 
 class SchurSizeError(RuntimeError):
@@ -102,37 +96,7 @@ def eligible(solver) -> bool:
     return n <= MAX_SCHUR
 
 
-def _gather(comm: MPI.Comm, *arrays: np.ndarray) -> list[np.ndarray]:
-    """Each array concatenated over all processes (the same on every process)."""
-    if comm.size == 1:
-        return list(arrays)
-    return [np.concatenate(comm.allgather(a)) for a in arrays]
-
-
-_INVERSE: list = []  # [the function, or None]: looked up once
-
-
-def _get_inverse_function():
-    """PETSc's ``MatMumpsGetInverseTranspose`` from the library this process loaded, or None."""
-    if not _INVERSE:
-        fn = None
-        try:
-            with open("/proc/self/maps") as maps:
-                paths = {ln.split()[-1] for ln in maps if "libpetsc" in ln and ".so" in ln}
-            for path in sorted(paths):
-                lib = ctypes.CDLL(path)
-                if hasattr(lib, "MatMumpsGetInverseTranspose"):
-                    fn = lib.MatMumpsGetInverseTranspose
-                    fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
-                    fn.restype = ctypes.c_int
-                    break
-        except OSError:
-            fn = None
-        _INVERSE.append(fn)
-    return _INVERSE[0]
-
-
-class FluidSchur:
+class FluidSchur(GreenColumns):
     """The Schur complement on the solids' unknowns, with the fluid factorised once.
 
     Args:
@@ -168,7 +132,7 @@ class FluidSchur:
             [r0 + np.arange(lay.offsets[b], lay.offsets[b + 1]) for b in self.solid_blocks]
         ).astype(np.int64)
         self._mine = mine
-        (self.sidx,) = _gather(comm, mine)
+        (self.sidx,) = gather(comm, mine)
         order = np.argsort(self.sidx)
         self.sidx = self.sidx[order]
         self.schur_size = self.sidx.size
@@ -240,7 +204,7 @@ class FluidSchur:
 
     def _add(self, S: np.ndarray, r: np.ndarray, c: np.ndarray, v: np.ndarray) -> None:
         """Add triplets (of every process) into the dense ``S``, repeated entries summed."""
-        r, c, v = _gather(self.comm, r, c, v)
+        r, c, v = gather(self.comm, r, c, v)
         where, inverse = np.unique(r * S.shape[0] + c, return_inverse=True)
         S.ravel()[where] += np.bincount(inverse, weights=v, minlength=where.size)
 
@@ -284,8 +248,8 @@ class FluidSchur:
                     for lst, a in zip(sf, (self._dense(rb, r), self._fluid(cb, c), v)):
                         lst.append(a)
         empty = [np.zeros(0, dtype=np.int64)] * 2 + [np.zeros(0)]
-        fs = _gather(self.comm, *[np.concatenate(x) if x else e for x, e in zip(fs, empty)])
-        sf = _gather(self.comm, *[np.concatenate(x) if x else e for x, e in zip(sf, empty)])
+        fs = gather(self.comm, *[np.concatenate(x) if x else e for x, e in zip(fs, empty)])
+        sf = gather(self.comm, *[np.concatenate(x) if x else e for x, e in zip(sf, empty)])
         need = np.union1d(fs[0], sf[1])
         if np.setdiff1d(need, self.gidx).size:  # the same on every process
             # with the dofs around the points too: the points move on, a cell at a time
@@ -316,159 +280,6 @@ class FluidSchur:
             obj.destroy()
         self._couple_key, self._couple = key, (C, fs, sf)
         return self._couple
-
-    def _halo(self) -> np.ndarray:
-        """Fluid indices of the velocity dofs of the cells within ``HALO`` cells of any point.
-
-        Note:
-            Collective.
-        """
-        sv = self.solver
-        msh, tdim = sv.fluid_mesh, sv.fluid_mesh.topology.dim
-        if self._halo_tree is None:
-            n = msh.topology.index_map(tdim).size_local
-            cells = np.arange(n, dtype=np.int32)
-            h = float(np.max(msh.h(tdim, cells))) if n else 0.0
-            h = self.comm.allreduce(h, op=MPI.MAX)
-            self._halo_tree = geometry.bb_tree(msh, tdim, entities=cells, padding=HALO * h)
-        pts = [s.multipliers.positions(s.moved(sv.params.geometry_update)) for s in sv.solids]
-        pts = np.concatenate(pts)
-        x = np.zeros((pts.shape[0], 3))
-        x[:, : pts.shape[1]] = pts
-        cells = np.unique(geometry.compute_collisions_points(self._halo_tree, x).array)
-        dofs = _dof_indices(sv.V, sv.bcs_f, cells.astype(np.int32)).ravel()
-        (out,) = _gather(self.comm, self._fluid(0, np.unique(dofs[dofs >= 0])))
-        return np.unique(out)
-
-    def _solved_columns(self, allidx: np.ndarray, new: np.ndarray) -> np.ndarray:
-        """``(F^-1)[allidx, new]`` by batched solves with the factorisation (collective)."""
-        out = np.zeros((allidx.size, new.size))
-        q = new.size
-        r0, r1 = self.F.getOwnershipRange()
-        mine = (allidx >= r0) & (allidx < r1)
-        nloc = r1 - r0
-        for j0 in range(0, q, BATCH):
-            batch = new[j0 : j0 + BATCH]
-            m = batch.size
-            own = (batch >= r0) & (batch < r1)
-            if self.comm.size == 1:  # a sparse right-hand side (MUMPS ICNTL(20)): faster
-                Bt = PETSc.Mat().createAIJ((m, nloc), comm=PETSc.COMM_SELF)
-                Bt.setPreallocationCOO(
-                    np.arange(m, dtype=PETSc.IntType), batch.astype(PETSc.IntType)
-                )
-                Bt.setValuesCOO(np.ones(m), PETSc.InsertMode.INSERT_VALUES)
-                Bt.assemble()
-                B = PETSc.Mat().createTranspose(Bt)
-                Bt.destroy()
-            else:
-                B = PETSc.Mat().createDense(((nloc, None), (None, m)), comm=self.comm)
-                B.setUp()
-                Ba = B.getDenseArray()
-                Ba[:] = 0.0
-                Ba[batch[own] - r0, np.flatnonzero(own)] = 1.0
-                B.assemble()
-            X = PETSc.Mat().createDense(((nloc, None), (None, m)), comm=self.comm)
-            X.setUp()
-            X.assemble()
-            self.ksp.getPC().getFactorMatrix().matSolve(B, X)
-            Xa = X.getDenseArray(readonly=True)
-            rows_here = np.flatnonzero(mine)
-            local = Xa[allidx[rows_here] - r0]
-            rows, vals = _gather(self.comm, rows_here, local)
-            col = np.zeros((allidx.size, m))
-            col[rows] = vals
-            out[:, j0 : j0 + m] = col
-            B.destroy()
-            X.destroy()
-        return out
-
-    def _sequential_factor(self) -> PETSc.Mat | None:
-        """The factor to take entries of ``F^-1`` from: the solver's, or in parallel a copy's.
-
-        In parallel MUMPS' entries of the inverse left its instance unable to
-        solve again (INFOG(1) = -22), so process 0 factorises a sequential
-        copy of ``F`` for them, once (kept for the points' later cells).
-        Returns None on the other processes.
-
-        Note:
-            Collective.
-        """
-        if self.comm.size == 1:
-            return self.ksp.getPC().getFactorMatrix()
-        if self._seq is None:
-            root = self.comm.rank == 0
-            n = self.F.getSize()[0] if root else 0
-            rows = PETSc.IS().createGeneral(np.arange(n, dtype=PETSc.IntType), comm=PETSc.COMM_SELF)
-            (sub,) = self.F.createSubMatrices(rows, rows)
-            rows.destroy()
-            ksp = None
-            if root:
-                ksp = PETSc.KSP().create(PETSc.COMM_SELF)
-                prefix = self.prefix + "seq_"
-                ksp.setOptionsPrefix(prefix)
-                with scoped_options(prefix, SOLVER_OPTIONS["lu"]):
-                    ksp.setFromOptions()
-                    ksp.setOperators(sub)
-                    ksp.setUp()
-            self._seq = (sub, ksp)
-        _, ksp = self._seq
-        return ksp.getPC().getFactorMatrix() if ksp is not None else None
-
-    def _inverse_entries(self, allidx: np.ndarray, new: np.ndarray) -> np.ndarray | None:
-        """``(F^-1)[allidx, new]`` by MUMPS' entries of the inverse (ICNTL(30)), or None.
-
-        MUMPS computes requested entries of the inverse with the sparsity of
-        both the right-hand sides and the requested solution exploited (a
-        tenth of the cost of full solves here: 0.25 ms a column at F(128x64)
-        against 4 ms). PETSc's ``MatMumpsGetInverseTranspose`` is not wrapped
-        by petsc4py: called from PETSc's library, which this process has
-        loaded; on process 0 (:meth:`_sequential_factor`), which shares the
-        entries.
-
-        Note:
-            Collective.
-        """
-        fn = _get_inverse_function()
-        if self.comm.allreduce(fn is None, op=MPI.LOR):
-            return None
-        with self.timings.phase("factorisation"):
-            F = self._sequential_factor()
-        out = None
-        if F is not None:
-            out = self._entries_from(fn, F, allidx, new)
-        if self.comm.size > 1:
-            if not self.comm.bcast(out is not None, root=0):
-                return None
-            if out is None:
-                out = np.empty((allidx.size, new.size))
-            self.comm.Bcast(out, root=0)  # the buffer, not a pickle (80 MB here)
-        return out
-
-    def _entries_from(self, fn, F: PETSc.Mat, allidx: np.ndarray, new: np.ndarray):
-        """The entries by ``fn`` (``MatMumpsGetInverseTranspose``) from a sequential factor."""
-        n = F.getSize()[0]
-        counts = np.zeros(n, dtype=PETSc.IntType)
-        counts[new] = allidx.size
-        indptr = np.concatenate([[0], np.cumsum(counts)]).astype(PETSc.IntType)
-        indices = np.tile(allidx, new.size).astype(PETSc.IntType)
-        Bt = PETSc.Mat().createAIJ(
-            (n, n), csr=(indptr, indices, np.zeros(indices.size)), comm=PETSc.COMM_SELF
-        )
-        Bt.assemble()
-        del indices
-        saved = {i: F.getMumpsIcntl(i) for i in (20, 30)}
-        err = fn(ctypes.c_void_p(F.handle), ctypes.c_void_p(Bt.handle))
-        for i, v in saved.items():  # back to ordinary solves
-            F.setMumpsIcntl(i, v)
-        if err != 0:
-            Bt.destroy()
-            logger.debug("MatMumpsGetInverseTranspose failed (%d): batched solves", err)
-            return None
-        _, aj, av = Bt.getValuesCSR()
-        Bt.destroy()
-        if aj.size != new.size * allidx.size:
-            return None
-        return np.ascontiguousarray(av.reshape(new.size, allidx.size).T)  # CSR columns sorted
 
     def _ensure(self, idx: np.ndarray) -> None:
         """Add the columns of ``F^-1`` at the fluid indices ``idx`` that ``G`` lacks."""
@@ -532,7 +343,7 @@ class FluidSchur:
         bf = np.concatenate([a[off[k] : off[k + 1]] for k in self.fluid_blocks])
         sloc = np.concatenate([a[off[k] : off[k + 1]] for k in self.solid_blocks])
         bs = np.zeros(self.schur_size)
-        pos, vals = _gather(self.comm, self._mine_pos, sloc)
+        pos, vals = gather(self.comm, self._mine_pos, sloc)
         bs[pos] = vals
         return bf, bs
 
