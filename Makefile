@@ -1,13 +1,16 @@
-# fsi_dlm: set-up, demo, tests and benchmarks.
+# fsi_dlm: set-up, demo, tests, docs and benchmarks.
 #
 #   make demo    create .venv if needed, run the channel/bar demo on 2 MPI ranks
-#   make test    create .venv if needed, ruff, pytest in serial, then on 2 MPI ranks
+#   make test    create .venv if needed, ruff, lint-imports, the docs, pytest in
+#                serial, then on 2 MPI ranks
+#   make docs    create .venv if needed, build the guide and the API reference
+#                (Sphinx, warnings are errors) into docs/_build/html
 #   make bench   create .venv if needed, run benchmarks/run.py
 #
 # The first call creates .venv with Python >= 3.12 and installs the project
 # (editable) with the `wheels` extra (dolfinx 0.11 + PETSc + MUMPS + MPICH as one
-# PyPI wheel) and the `test` extra.  Later calls reinstall nothing until
-# pyproject.toml changes (stamp file .venv/.installed).
+# PyPI wheel), the `test` extra and the `docs` extra.  Later calls reinstall
+# nothing until pyproject.toml changes (stamp file .venv/.installed).
 #
 # Override the interpreter used to create .venv with  make PYTHON=/path/to/python3.12 ...
 
@@ -48,11 +51,12 @@ PY_CANDIDATES := $(PYTHON) python3.13 python3.12 python3 \
 PY     := $(VENV)/bin/python
 MPIRUN := $(VENV)/bin/mpirun -n $(NP)
 
-.PHONY: help venv demo test lint bench clean
+.PHONY: help venv demo test lint docs bench clean
 
 help:
 	@echo "make demo    run demos/channel_bar.py on $(NP) MPI ranks (writes results/)"
-	@echo "make test    ruff + pytest (serial, then $(NP) MPI ranks)"
+	@echo "make test    ruff + lint-imports + docs + pytest (serial, then $(NP) MPI ranks)"
+	@echo "make docs    build the guide and the API reference into docs/_build/html"
 	@echo "make bench   run benchmarks/run.py"
 	@echo "make clean   remove .venv and caches (results/ is kept)"
 	@echo "(each target first creates .venv and installs the project if needed)"
@@ -92,7 +96,13 @@ lint: venv
 	$(VENV)/bin/ruff format --check .
 	$(VENV)/bin/lint-imports
 
-test: lint
+# The API pages are generated afresh each time (docs/_autosummary): a module that was
+# moved or removed must not leave a stale page behind.  -W: any warning fails.
+docs: venv
+	rm -rf docs/_autosummary
+	$(VENV)/bin/sphinx-build -W --keep-going -E -q -b html docs docs/_build/html
+
+test: lint docs
 	$(PY) -m pytest -q tests
 	timeout -k 10 $(TEST_TIMEOUT) $(MPIRUN) $(PY) -m mpi4py -m pytest -q -p no:cacheprovider tests -x
 
@@ -100,5 +110,5 @@ bench: venv
 	$(PY) benchmarks/run.py
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache
+	rm -rf $(VENV) .pytest_cache .ruff_cache docs/_build docs/_autosummary
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +
