@@ -28,7 +28,8 @@ from pathlib import Path
 
 from mpi4py import MPI
 
-from fsi_dlm.reference.viscoelastic import OldroydB, SteadyOldroydB, confined_cylinder_mesh
+from fsi_dlm.reference.channel_meshes import confined_cylinder_mesh
+from fsi_dlm.reference.viscoelastic import OldroydB, SteadyOldroydB
 
 HERE = Path(__file__).resolve().parent
 K_NEWTONIAN = 132.36  # Newtonian drag factor of this geometry (blockage 0.5)

@@ -34,7 +34,8 @@ from mpi4py import MPI
 
 import ufl
 from dolfinx import fem
-from fsi_dlm.reference.viscoelastic import OldroydB, SteadyOldroydB, channel_mesh
+from fsi_dlm.reference.channel_meshes import channel_mesh
+from fsi_dlm.reference.viscoelastic import OldroydB, SteadyOldroydB
 
 HERE = Path(__file__).resolve().parent
 FLUID = OldroydB(eta_s=0.59, eta_p=0.41, U=1.0, H=1.0, R=1.0)

@@ -19,7 +19,7 @@ is Newtonian (Stokes) of viscosity ``eta``.
 [--h H]`` solves it body-fitted (:func:`reference`): steady Oldroyd-B by
 :class:`fsi_dlm.reference.viscoelastic.SteadyOldroydB` (DEVSS-G/SUPG, P2-P1-P1-P1,
 Newton, continuation in Wi by steps of 0.1) on the gmsh mesh of the upper half
-(:func:`fsi_dlm.reference.viscoelastic.confined_cylinder_mesh`, curved triangles, size
+(:func:`fsi_dlm.reference.channel_meshes.confined_cylinder_mesh`, curved triangles, size
 ``H`` on the cylinder, default ``0.04 R``), and writes ``summary.json`` with
 ``drag_K``, ``drag_K_integral`` (the boundary integral of the stress, a check)
 and ``continuation`` (K at every continuation step). Where Newton fails (step

@@ -53,13 +53,27 @@ from dolfinx import default_scalar_type, fem
 from dolfinx import mesh as dmesh
 from fsi_dlm.errors import ConfigError
 from fsi_dlm.forms import elasticity_blocks, stokes_blocks
-from fsi_dlm.reference.common import _block_vector, _parent_dofs, _solve
-from fsi_dlm.reference.mesh import OUTER, create_mesh, facets_on, length, segments, size_of
+from fsi_dlm.reference.common import (
+    block_vector,
+    constant,
+    forces_on_parent,
+    parent_dofs,
+    solve_blocks,
+)
+from fsi_dlm.reference.mesh import (
+    OUTER,
+    create_mesh,
+    facets_on,
+    length,
+    outer_tags,
+    segments,
+    size_of,
+)
 from fsi_dlm.spec.conditions import NoSlip, Paired, Periodic, Pressure, Traction, Velocity
 from fsi_dlm.spec.problem import Setup
 from fsi_dlm.timing import Timings
 
-__all__ = ["P2_ORDER", "SolidResult", "solve"]
+__all__ = ["P2_ORDER", "SolidResult", "gather_p2", "solve"]
 
 #: Order of the P2 nodes of a triangle in the ``/P2/cells`` dataset.
 P2_ORDER = "v0, v1, v2, m12, m02, m01"
@@ -98,7 +112,7 @@ def _owned_sum(values: np.ndarray, dofs: np.ndarray, n_own: int, comm: MPI.Comm)
     return [float(v) for v in comm.allreduce(values[mine].sum(axis=0), op=MPI.SUM)]
 
 
-def _gather_p2(u: fem.Function, comm: MPI.Comm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def gather_p2(u: fem.Function, comm: MPI.Comm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Global P2 nodes, values and cells (in :data:`P2_ORDER`) of ``u``, on every rank."""
     W = u.function_space
     imap, msh = W.dofmap.index_map, W.mesh
@@ -128,8 +142,38 @@ def _gather_p2(u: fem.Function, comm: MPI.Comm) -> tuple[np.ndarray, np.ndarray,
     return points, values, cells
 
 
-def _constant(msh: dmesh.Mesh, value) -> fem.Constant:
-    return fem.Constant(msh, np.asarray(value, dtype=default_scalar_type))
+@dataclasses.dataclass
+class _Flow:
+    """The solved Stokes flow around the fixed solids: what the reaction forces need.
+
+    Attributes:
+        V: Vector P2 velocity space; ``Q`` the P1 pressure space.
+        A: The assembled blocks ``A_vv``, ``A_vp``, ``A_pv`` (no boundary conditions).
+        load: The natural terms and the body force, no boundary conditions.
+        v: The velocity; ``p`` the pressure.
+        solid_dofs: Per solid, the velocity dofs on its surface.
+    """
+
+    V: fem.FunctionSpace
+    Q: fem.FunctionSpace
+    A: list[PETSc.Mat]
+    load: fem.Function
+    v: fem.Function
+    p: fem.Function
+    solid_dofs: list[np.ndarray]
+
+
+def _check(setup: Setup) -> None:
+    """Every solid pinned and no periodic part: what the reference can solve."""
+    for s in setup.solids:
+        if s.pinned is None:
+            raise ConfigError(f"solid {s.name!r}: is not pinned; the reference needs pinned solids")
+    for b in setup.fluid.boundaries:
+        if isinstance(b.condition, Periodic | Paired):
+            raise ConfigError(
+                f"fluid boundary {b.name!r}: periodic; the body-fitted reference has no periodic "
+                "conditions"
+            )
 
 
 def solve(
@@ -159,76 +203,101 @@ def solve(
             or tag, a periodic part, or a pinned part that the reference mesh
             does not find.
     """
-    for s in setup.solids:
-        if s.pinned is None:
-            raise ConfigError(f"solid {s.name!r}: is not pinned; the reference needs pinned solids")
-    for b in setup.fluid.boundaries:
-        if isinstance(b.condition, Periodic | Paired):
-            raise ConfigError(
-                f"fluid boundary {b.name!r}: periodic; the body-fitted reference has no periodic "
-                "conditions"
-            )
+    _check(setup)
     t = timings if timings is not None else Timings()
-    fluid = setup.fluid
     with t.phase("mesh"):
         bm = create_mesh(setup, h, comm, h_solid)
-    fm, fdim = bm.fluid, 1
-    tol = 1e-8 * size_of(fluid.mesh, comm)
+    fm = bm.fluid
+    tol = 1e-8 * size_of(setup.fluid.mesh, comm)
+    flow = _stokes(setup, bm, tol, comm, t)
+    with t.phase("reaction"):
+        Vp, nodal = _reaction(flow, bm)
+    body_force = setup.fluid.body_force if solid_body_force else None
+    solids = [
+        _elasticity(i, solid, bm.solids[i], (Vp, nodal), body_force, tol, comm, t)
+        for i, solid in enumerate(setup.solids)
+    ]
+    times = t.as_dict()
+    V, Q = flow.V, flow.Q
+    fluid_dofs = 2 * V.dofmap.index_map.size_global + Q.dofmap.index_map.size_global
+    return {
+        "solids": solids,
+        "velocity": flow.v,
+        "pressure": flow.p,
+        "dofs": {"fluid": fluid_dofs, "solids": sum(s.dofs for s in solids)},
+        "mesh": {
+            "h": float(bm.h),
+            "h_solid": float(bm.h_solid),
+            "cells": "triangles",
+            "elements": "Taylor-Hood P2-P1 (fluid and solids)",
+            "fluid_cells": fm.topology.index_map(2).size_global,
+            "solid_cells": [m.topology.index_map(2).size_global for m, _, _ in bm.solids],
+        },
+        "timings": {k: comm.allreduce(x, op=MPI.MAX) for k, x in sorted(times.items())},
+    }
 
-    with t.phase("fluid assembly"):
-        fm.topology.create_connectivity(fdim, 2)
-        nfacets = fm.topology.index_map(fdim).size_local + fm.topology.index_map(fdim).num_ghosts
-        outer = bm.fluid_facets.find(OUTER)
-        is_outer = np.zeros(nfacets, dtype=bool)
-        is_outer[outer] = True
-        taken = np.zeros(nfacets, dtype=np.int32)
-        for k, b in enumerate(fluid.boundaries, start=1):
-            if b.marker is not None:
-                found = dmesh.locate_entities_boundary(fm, fdim, b.marker)
-            elif b.tag is not None:
-                segs = segments(fluid.mesh, fluid.facet_tags.find(b.tag), comm)
-                found = facets_on(fm, outer, segs, tol)
+
+def _conditions(
+    setup: Setup, V: fem.FunctionSpace, ft: dmesh.MeshTags, solid_dofs: list[np.ndarray]
+) -> tuple[list, list[fem.DirichletBC], np.ndarray]:
+    """The fluid's conditions: natural terms, Dirichlet conditions, Dirichlet facets.
+
+    Returns:
+        ``(terms, bcs, dirichlet)``: the load's terms (``-p n . w`` on a
+        ``Pressure`` part, ``t . w`` on a ``Traction`` part, the body force), the
+        Dirichlet conditions in priority order (the solids' no-slip, then the
+        parts in order) and which local facets carry one.
+    """
+    fm, fluid, fdim = V.mesh, setup.fluid, 1
+    nfacets = fm.topology.index_map(fdim).size_local + fm.topology.index_map(fdim).num_ghosts
+    ds = ufl.Measure("ds", domain=fm, subdomain_data=ft)
+    w, n = ufl.TestFunction(V), ufl.FacetNormal(fm)
+    terms = []
+    bcs = []  # in priority order: the solids' no-slip, then the parts in order
+    zero = np.zeros(2, dtype=default_scalar_type)
+    if solid_dofs:
+        bcs.append(fem.dirichletbc(zero, np.unique(np.concatenate(solid_dofs)), V))
+    dirichlet = np.zeros(nfacets, dtype=bool)
+    for k, b in enumerate(fluid.boundaries, start=1):
+        c = b.condition
+        if isinstance(c, Pressure):
+            terms.append(-constant(fm, c.value) * ufl.inner(n, w) * ds(k))
+        elif isinstance(c, Traction):
+            terms.append(ufl.inner(constant(fm, c.value), w) * ds(k))
+        elif isinstance(c, NoSlip | Velocity):
+            dirichlet[ft.find(k)] = True
+            dofs = fem.locate_dofs_topological(V, fdim, ft.find(k))
+            if isinstance(c, NoSlip):
+                bcs.append(fem.dirichletbc(zero, dofs, V))
+            elif callable(c.value):
+                g = fem.Function(V)
+                g.interpolate(c.value)
+                bcs.append(fem.dirichletbc(g, dofs))
             else:
-                raise ConfigError(f"fluid boundary {b.name!r}: has neither a marker nor a tag")
-            found = found[is_outer[found] & (taken[found] == 0)]
-            taken[found] = k
-        tagged = np.flatnonzero(taken).astype(np.int32)
-        ft = dmesh.meshtags(fm, fdim, tagged, taken[tagged])
-        ds = ufl.Measure("ds", domain=fm, subdomain_data=ft)
+                bcs.append(fem.dirichletbc(np.asarray(c.value, dtype=zero.dtype), dofs, V))
+    if fluid.body_force is not None:
+        terms.append(ufl.inner(constant(fm, fluid.body_force), w) * ufl.dx)
+    return terms, bcs, dirichlet
+
+
+def _stokes(setup: Setup, bm, tol: float, comm: MPI.Comm, t: Timings) -> _Flow:
+    """Stokes flow, Taylor-Hood P2-P1, around the fixed solids (collective).
+
+    With no natural part the pressure is fixed at one dof, then shifted to zero mean.
+    """
+    fm, fluid, fdim = bm.fluid, setup.fluid, 1
+    with t.phase("fluid assembly"):
+        ft = outer_tags(setup, bm, tol, comm)
+        outer = bm.fluid_facets.find(OUTER)
         V = fem.functionspace(fm, ("Lagrange", 2, (2,)))
         Q = fem.functionspace(fm, ("Lagrange", 1))
-        a_vv, a_vp, a_pv = stokes_blocks(V, Q, _constant(fm, fluid.eta))
+        a_vv, a_vp, a_pv = stokes_blocks(V, Q, constant(fm, fluid.eta))
         a_f = fem.form([[a_vv, a_vp], [a_pv, None]])
-        w, n = ufl.TestFunction(V), ufl.FacetNormal(fm)
-        terms = []
-        bcs = []  # in priority order: the solids' no-slip, then the parts in order
         solid_dofs = [
             fem.locate_dofs_topological(V, fdim, bm.fluid_facets.find(2 + i))
             for i in range(len(setup.solids))
         ]
-        zero = np.zeros(2, dtype=default_scalar_type)
-        if solid_dofs:
-            bcs.append(fem.dirichletbc(zero, np.unique(np.concatenate(solid_dofs)), V))
-        dirichlet = np.zeros(nfacets, dtype=bool)
-        for k, b in enumerate(fluid.boundaries, start=1):
-            c = b.condition
-            if isinstance(c, Pressure):
-                terms.append(-_constant(fm, c.value) * ufl.inner(n, w) * ds(k))
-            elif isinstance(c, Traction):
-                terms.append(ufl.inner(_constant(fm, c.value), w) * ds(k))
-            elif isinstance(c, NoSlip | Velocity):
-                dirichlet[ft.find(k)] = True
-                dofs = fem.locate_dofs_topological(V, fdim, ft.find(k))
-                if isinstance(c, NoSlip):
-                    bcs.append(fem.dirichletbc(zero, dofs, V))
-                elif callable(c.value):
-                    g = fem.Function(V)
-                    g.interpolate(c.value)
-                    bcs.append(fem.dirichletbc(g, dofs))
-                else:
-                    bcs.append(fem.dirichletbc(np.asarray(c.value, dtype=zero.dtype), dofs, V))
-        if fluid.body_force is not None:
-            terms.append(ufl.inner(_constant(fm, fluid.body_force), w) * ufl.dx)
+        terms, bcs, dirichlet = _conditions(setup, V, ft, solid_dofs)
         f_v = fem.Function(V)  # natural terms and body force, no boundary conditions
         if terms:
             dolfinx.fem.petsc.assemble_vector(f_v.x.petsc_vec, fem.form(sum(terms[1:], terms[0])))
@@ -242,131 +311,154 @@ def solve(
             first = np.arange(min(1, Q.dofmap.index_map.size_local) if comm.rank == 0 else 0)
             pin.append(fem.dirichletbc(default_scalar_type(0.0), first.astype(np.int32), Q))
             q_, r_ = ufl.TestFunction(Q), ufl.TrialFunction(Q)  # a zero block holds the pin
-            a_f = fem.form([[a_vv, a_vp], [a_pv, _constant(fm, 0.0) * r_ * q_ * ufl.dx]])
+            a_f = fem.form([[a_vv, a_vp], [a_pv, constant(fm, 0.0) * r_ * q_ * ufl.dx]])
         A = [dolfinx.fem.petsc.assemble_matrix(a) for a in (a_f[0][0], a_f[0][1], a_f[1][0])]
         for M in A:
             M.assemble()
-        g = fem.Function(V)  # the Dirichlet values; first in ``bcs`` is set last and wins
-        for bc in reversed(bcs):
-            bc.set(g.x.array)
-        rhs_v, rhs_p = fem.Function(V), fem.Function(Q)
-        A[0].mult(g.x.petsc_vec, rhs_v.x.petsc_vec)  # lifting: f - A g
-        rhs_v.x.petsc_vec.aypx(-1.0, f_v.x.petsc_vec)
-        A[2].mult(g.x.petsc_vec, rhs_p.x.petsc_vec)
-        rhs_p.x.petsc_vec.scale(-1.0)
-        for f in (rhs_v, rhs_p):
-            f.x.scatter_forward()
-        for bc in reversed(bcs):
-            bc.set(rhs_v.x.array)
-        for bc in pin:
-            bc.set(rhs_p.x.array)
-        b_f = _block_vector([rhs_v, rhs_p])
+        b_f = _lifted_rhs(A, f_v, Q, bcs, pin)
     v, p = fem.Function(V, name="velocity"), fem.Function(Q, name="pressure")
     with t.phase("fluid solve"):
-        _solve(a_f, b_f, [v, p], bcs + pin, "generic_fluid")
+        solve_blocks(a_f, b_f, [v, p], bcs + pin, "generic_fluid")
         if pin:
             area, mean = (
                 comm.allreduce(fem.assemble_scalar(fem.form(f * ufl.dx(domain=fm))), op=MPI.SUM)
-                for f in (_constant(fm, 1.0), p)
+                for f in (constant(fm, 1.0), p)
             )
             p.x.array[:] -= mean / area
+    return _Flow(V, Q, A, f_v, v, p, solid_dofs)
 
-    with t.phase("reaction"):
-        r = fem.Function(V)
-        A[0].mult(v.x.petsc_vec, r.x.petsc_vec)
-        A[1].multAdd(p.x.petsc_vec, r.x.petsc_vec, r.x.petsc_vec)
-        r.x.petsc_vec.axpy(-1.0, f_v.x.petsc_vec)
-        for M in A:
-            M.destroy()
-        r.x.scatter_forward()
-        force = -r.x.array.reshape(-1, 2)  # of the fluid on the solids
-        Vp = fem.functionspace(bm.parent, ("Lagrange", 2))
-        val = dolfinx.la.vector(Vp.dofmap.index_map, bs=3)  # (fx, fy, 1) per node
-        arr = val.array.reshape(-1, 3)
-        for dofs in solid_dofs:
-            fdofs, pdofs = _parent_dofs(V, bm.fluid_cells, Vp, dofs)
-            arr[pdofs, :2] = force[fdofs]
-            arr[pdofs, 2] = 1.0
-        val.scatter_reverse(dolfinx.la.InsertMode.add)
-        own = arr[: Vp.dofmap.index_map.size_local]
-        hit = own[:, 2] > 0
-        own[hit, :2] /= own[hit, 2:3]
-        val.scatter_forward()
 
-    solids = []
-    for i, (solid, (sm, scells, stags)) in enumerate(zip(setup.solids, bm.solids, strict=True)):
-        with t.phase("solid assembly"):
-            W = fem.functionspace(sm, ("Lagrange", 2, (2,)))
-            R = fem.functionspace(sm, ("Lagrange", 1))
-            a_uu, a_up, a_pu = elasticity_blocks(W, R, _constant(sm, solid.mu))
-            a_s = fem.form([[a_uu, a_up], [a_pu, None]])
-            sm.topology.create_connectivity(fdim, 2)
-            ext = dmesh.exterior_facet_indices(sm.topology)
-            segs = segments(solid.mesh, solid.pinned_facets(), comm)
-            pinned = facets_on(sm, ext, segs, tol)
-            want, got_length = (
-                length(solid.mesh, solid.pinned_facets(), comm),
-                length(sm, pinned, comm),
-            )
-            if abs(got_length - want) > 0.02 * want:
-                raise ConfigError(
-                    f"solid {solid.name!r}: the reference mesh's facets on its pinned part "
-                    f"{solid.pinned!r} are {got_length:.6g} long, the part {want:.6g}"
-                )
-            bc_s = fem.dirichletbc(zero, fem.locate_dofs_topological(W, fdim, pinned), W)
-            wet = fem.locate_dofs_topological(W, fdim, stags.find(2 + i))
-            sdofs, spdofs = _parent_dofs(W, scells, Vp, wet)
-            got = arr[spdofs]
-            if not np.all(got[:, 2] > 0):
-                raise RuntimeError(f"solid {solid.name!r}: a surface node got no fluid force")
-            load = fem.Function(W, name="load")
-            load.x.array.reshape(-1, 2)[sdofs] = got[:, :2]
-            n_own_s = W.dofmap.index_map.size_local
-            total = _owned_sum(load.x.array.reshape(-1, 2), sdofs, n_own_s, comm)
-            if solid_body_force and fluid.body_force is not None:
-                z = ufl.TestFunction(W)
-                body = dolfinx.fem.petsc.assemble_vector(
-                    fem.form(ufl.inner(_constant(sm, fluid.body_force), z) * ufl.dx)
-                )
-                body.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-                load.x.petsc_vec.axpy(1.0, body)
-                body.destroy()
-                load.x.scatter_forward()
-            bc_s.set(load.x.array)  # the pinned nodes' share goes to the support
-            carried = _owned_sum(load.x.array.reshape(-1, 2), np.arange(n_own_s), n_own_s, comm)
-            b_s = _block_vector([load, fem.Function(R)])
-        u, ps = fem.Function(W, name="displacement"), fem.Function(R, name="solid_pressure")
-        with t.phase("solid solve"):
-            _solve(a_s, b_s, [u, ps], [bc_s], f"generic_solid_{i}")
-        with t.phase("output"):
-            points, values, cells = _gather_p2(u, comm)
-        solids.append(
-            SolidResult(
-                name=solid.name,
-                u=u,
-                points=points,
-                displacement=values,
-                cells=cells,
-                force=total,
-                load=carried,
-                dofs=2 * W.dofmap.index_map.size_global + R.dofmap.index_map.size_global,
-                max_displacement=float(np.max(np.linalg.norm(values, axis=1), initial=0.0)),
-            )
+def _lifted_rhs(
+    A: list[PETSc.Mat], f_v: fem.Function, Q: fem.FunctionSpace, bcs: list, pin: list
+) -> PETSc.Vec:
+    """The block right-hand side ``(f - A_vv g, -A_pv g)`` with the Dirichlet values set."""
+    V = f_v.function_space
+    g = fem.Function(V)  # the Dirichlet values; first in ``bcs`` is set last and wins
+    for bc in reversed(bcs):
+        bc.set(g.x.array)
+    rhs_v, rhs_p = fem.Function(V), fem.Function(Q)
+    A[0].mult(g.x.petsc_vec, rhs_v.x.petsc_vec)  # lifting: f - A g
+    rhs_v.x.petsc_vec.aypx(-1.0, f_v.x.petsc_vec)
+    A[2].mult(g.x.petsc_vec, rhs_p.x.petsc_vec)
+    rhs_p.x.petsc_vec.scale(-1.0)
+    for f in (rhs_v, rhs_p):
+        f.x.scatter_forward()
+    for bc in reversed(bcs):
+        bc.set(rhs_v.x.array)
+    for bc in pin:
+        bc.set(rhs_p.x.array)
+    return block_vector([rhs_v, rhs_p])
+
+
+def _reaction(flow: _Flow, bm) -> tuple[fem.FunctionSpace, dolfinx.la.Vector]:
+    """The fluid's forces on the solids (minus the momentum residual), on the parent's P2 nodes.
+
+    The residual is that of the momentum rows without the solids' no-slip; the
+    blocks ``flow.A`` are destroyed.
+    """
+    V, A, v, p = flow.V, flow.A, flow.v, flow.p
+    r = fem.Function(V)
+    A[0].mult(v.x.petsc_vec, r.x.petsc_vec)
+    A[1].multAdd(p.x.petsc_vec, r.x.petsc_vec, r.x.petsc_vec)
+    r.x.petsc_vec.axpy(-1.0, flow.load.x.petsc_vec)
+    for M in A:
+        M.destroy()
+    r.x.scatter_forward()
+    force = -r.x.array.reshape(-1, 2)  # of the fluid on the solids
+    Vp = fem.functionspace(bm.parent, ("Lagrange", 2))
+    return Vp, forces_on_parent(force, V, bm.fluid_cells, Vp, flow.solid_dofs)
+
+
+def _pinned_facets(solid, sm: dmesh.Mesh, tol: float, comm: MPI.Comm) -> np.ndarray:
+    """The reference solid's facets on the pinned part of the DLM solid mesh.
+
+    Raises:
+        ConfigError: Their length differs from the part's by more than 2 %.
+    """
+    fdim = 1
+    sm.topology.create_connectivity(fdim, 2)
+    ext = dmesh.exterior_facet_indices(sm.topology)
+    segs = segments(solid.mesh, solid.pinned_facets(), comm)
+    pinned = facets_on(sm, ext, segs, tol)
+    want, got_length = (
+        length(solid.mesh, solid.pinned_facets(), comm),
+        length(sm, pinned, comm),
+    )
+    if abs(got_length - want) > 0.02 * want:
+        raise ConfigError(
+            f"solid {solid.name!r}: the reference mesh's facets on its pinned part "
+            f"{solid.pinned!r} are {got_length:.6g} long, the part {want:.6g}"
         )
-    times = t.as_dict()
-    fluid_dofs = 2 * V.dofmap.index_map.size_global + Q.dofmap.index_map.size_global
-    return {
-        "solids": solids,
-        "velocity": v,
-        "pressure": p,
-        "dofs": {"fluid": fluid_dofs, "solids": sum(s.dofs for s in solids)},
-        "mesh": {
-            "h": float(bm.h),
-            "h_solid": float(bm.h_solid),
-            "cells": "triangles",
-            "elements": "Taylor-Hood P2-P1 (fluid and solids)",
-            "fluid_cells": fm.topology.index_map(2).size_global,
-            "solid_cells": [m.topology.index_map(2).size_global for m, _, _ in bm.solids],
-        },
-        "timings": {k: comm.allreduce(x, op=MPI.MAX) for k, x in sorted(times.items())},
-    }
+    return pinned
+
+
+def _elasticity(
+    i: int,
+    solid,
+    mesh: tuple[dmesh.Mesh, dmesh.EntityMap, dmesh.MeshTags],
+    nodal: tuple[fem.FunctionSpace, dolfinx.la.Vector],
+    body_force,
+    tol: float,
+    comm: MPI.Comm,
+    t: Timings,
+) -> SolidResult:
+    """Solid ``i``'s linear elasticity (P2-P1), pinned, under the fluid's nodal forces.
+
+    Args:
+        i: The solid's index (its surface's facet tag is ``2 + i``).
+        solid: The problem's solid.
+        mesh: Its reference mesh, cells -> parent cells, facet tags.
+        nodal: The parent's P2 space and the fluid's forces at its nodes.
+        body_force: The body force that also loads the solid, or None.
+        tol: Geometric tolerance.
+        comm: Communicator of the reference.
+        t: Where to accumulate the time of each phase.
+    """
+    (sm, scells, stags), (Vp, val) = mesh, nodal
+    fdim = 1
+    arr = val.array.reshape(-1, 3)
+    zero = np.zeros(2, dtype=default_scalar_type)
+    with t.phase("solid assembly"):
+        W = fem.functionspace(sm, ("Lagrange", 2, (2,)))
+        R = fem.functionspace(sm, ("Lagrange", 1))
+        a_uu, a_up, a_pu = elasticity_blocks(W, R, constant(sm, solid.mu))
+        a_s = fem.form([[a_uu, a_up], [a_pu, None]])
+        pinned = _pinned_facets(solid, sm, tol, comm)
+        bc_s = fem.dirichletbc(zero, fem.locate_dofs_topological(W, fdim, pinned), W)
+        wet = fem.locate_dofs_topological(W, fdim, stags.find(2 + i))
+        sdofs, spdofs = parent_dofs(W, scells, Vp, wet)
+        got = arr[spdofs]
+        if not np.all(got[:, 2] > 0):
+            raise RuntimeError(f"solid {solid.name!r}: a surface node got no fluid force")
+        load = fem.Function(W, name="load")
+        load.x.array.reshape(-1, 2)[sdofs] = got[:, :2]
+        n_own_s = W.dofmap.index_map.size_local
+        total = _owned_sum(load.x.array.reshape(-1, 2), sdofs, n_own_s, comm)
+        if body_force is not None:
+            z = ufl.TestFunction(W)
+            body = dolfinx.fem.petsc.assemble_vector(
+                fem.form(ufl.inner(constant(sm, body_force), z) * ufl.dx)
+            )
+            body.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+            load.x.petsc_vec.axpy(1.0, body)
+            body.destroy()
+            load.x.scatter_forward()
+        bc_s.set(load.x.array)  # the pinned nodes' share goes to the support
+        carried = _owned_sum(load.x.array.reshape(-1, 2), np.arange(n_own_s), n_own_s, comm)
+        b_s = block_vector([load, fem.Function(R)])
+    u, ps = fem.Function(W, name="displacement"), fem.Function(R, name="solid_pressure")
+    with t.phase("solid solve"):
+        solve_blocks(a_s, b_s, [u, ps], [bc_s], f"generic_solid_{i}")
+    with t.phase("output"):
+        points, values, cells = gather_p2(u, comm)
+    return SolidResult(
+        name=solid.name,
+        u=u,
+        points=points,
+        displacement=values,
+        cells=cells,
+        force=total,
+        load=carried,
+        dofs=2 * W.dofmap.index_map.size_global + R.dofmap.index_map.size_global,
+        max_displacement=float(np.max(np.linalg.norm(values, axis=1), initial=0.0)),
+    )

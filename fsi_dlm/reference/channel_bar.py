@@ -51,51 +51,42 @@ row sums are positive on quadrilaterals), an assembled quantity and so
 independent of the partition.
 """
 
-import logging
 from pathlib import Path
 from typing import Any
 
 from mpi4py import MPI
-from petsc4py import PETSc
 
 import numpy as np
-import numpy.typing as npt
 
-import basix.ufl
 import dolfinx
-import dolfinx.fem.petsc
-import dolfinx.la
-import ufl
-from dolfinx import default_scalar_type, fem
 from dolfinx import mesh as dmesh
 from fsi_dlm import __version__
 from fsi_dlm.errors import ConfigError
-from fsi_dlm.forms import elasticity_blocks, inlet_traction, stokes_blocks, strain_components
 from fsi_dlm.io.files import atomic_write_json
 from fsi_dlm.problems.channel_bar import bar_box
 from fsi_dlm.problems.parameters import Parameters
 from fsi_dlm.reference.base_profile import bodyfitted_base
-from fsi_dlm.reference.common import _block_vector, _parent_dofs, _solve
+from fsi_dlm.reference.channel_bar_steps import (
+    ELEMENTS,
+    Mixed,
+    bar_forces,
+    bar_surface,
+    left_side,
+    solve_fluid,
+    solve_solid,
+    strains,
+)
 from fsi_dlm.timing import Timings
 
 __all__ = [
-    "ELEMENTS",
+    "PARAMETER_OPTIONS",
     "aligned_cells",
     "compare_with_reference",
     "create_meshes",
+    "grid_cells",
     "solve_reference",
     "write_summary",
 ]
-
-logger = logging.getLogger(__name__)
-
-#: Element pairs (velocity or displacement, pressure) by name.
-ELEMENTS: dict[str, str] = {
-    "TH": "Taylor-Hood Q2-Q1 (continuous pressure)",
-    "Q2P1": "Q2-P1disc (basix DPC degree 1 pressure)",
-}
-
-_INLET = 1
 
 
 def aligned_cells(value: float, cells_per_unit: int, name: str) -> int:
@@ -124,7 +115,7 @@ def aligned_cells(value: float, cells_per_unit: int, name: str) -> int:
     return int(k)
 
 
-def _grid(params: Parameters, cells_per_unit: int) -> tuple[int, int]:
+def grid_cells(params: Parameters, cells_per_unit: int) -> tuple[int, int]:
     """Check the grid alignment and return the parent grid's ``(nx, ny)``."""
     if (
         isinstance(cells_per_unit, bool)
@@ -164,7 +155,7 @@ def create_meshes(
     Note:
         Collective.
     """
-    nx, ny = _grid(params, cells_per_unit)
+    nx, ny = grid_cells(params, cells_per_unit)
     (x0, _), (x1, y1) = bar_box(params)
     parent = dmesh.create_rectangle(
         comm,
@@ -182,19 +173,6 @@ def create_meshes(
     return parent, fluid, fluid_cells, solid, solid_cells
 
 
-def _pressure_element(msh: dmesh.Mesh, element: str) -> Any:
-    if element == "TH":
-        return basix.ufl.element("Lagrange", msh.basix_cell(), 1)
-    if element == "Q2P1":
-        return basix.ufl.element("DPC", msh.basix_cell(), 1)
-    raise ConfigError(f"element = {element!r}: must be one of {', '.join(ELEMENTS)}")
-
-
-def _gather(comm: MPI.Comm, *arrays: npt.NDArray) -> list[npt.NDArray]:
-    """Concatenate per-process arrays on every process (rank order)."""
-    return [np.concatenate(comm.allgather(np.asarray(a))) for a in arrays]
-
-
 def solve_reference(
     params: Parameters,
     cells_per_unit: int,
@@ -204,6 +182,8 @@ def solve_reference(
     timings: Timings | None = None,
 ) -> dict[str, Any]:
     """Solve the body-fitted linearised problem and return its global results.
+
+    The steps are those of :mod:`fsi_dlm.reference.channel_bar_steps`.
 
     Args:
         params: Validated parameters (``dp``, ``E``, ``eta`` and the geometry).
@@ -239,159 +219,24 @@ def solve_reference(
             raise ConfigError(f"{name} = {el!r}: must be one of {', '.join(ELEMENTS)}")
     t = timings if timings is not None else Timings()
     (x0, _), (x1, y1) = bar_box(params)
-    L, H = params.length, params.height
-    tol = 1e-10 * max(L, H)
-
+    tol = 1e-10 * max(params.length, params.height)
     with t.phase("mesh"):
         parent, fm, fluid_cells, sm, solid_cells = create_meshes(comm, params, cells_per_unit)
-
-    def on_bar(x):
-        side = (np.isclose(x[0], x0, atol=tol) | np.isclose(x[0], x1, atol=tol)) & (
-            x[1] <= y1 + tol
-        )
-        top = np.isclose(x[1], y1, atol=tol) & (x[0] >= x0 - tol) & (x[0] <= x1 + tol)
-        return side | top
-
-    # -- fluid ----------------------------------------------------------------------------
-    with t.phase("fluid assembly"):
-        V = fem.functionspace(fm, ("Lagrange", 2, (2,)))
-        Q = fem.functionspace(fm, _pressure_element(fm, fluid_element))
-        eta = fem.Constant(fm, default_scalar_type(params.eta))
-        dp = fem.Constant(fm, default_scalar_type(params.dp))
-        fdim = fm.topology.dim - 1
-        fm.topology.create_connectivity(fdim, fdim + 1)
-        inlet = dmesh.locate_entities_boundary(fm, fdim, lambda x: np.isclose(x[0], 0.0, atol=tol))
-        ft = dmesh.meshtags(fm, fdim, inlet, np.full(inlet.size, _INLET, dtype=np.int32))
-        ds = ufl.Measure("ds", domain=fm, subdomain_data=ft)
-        a_vv, a_vp, a_pv = stokes_blocks(V, Q, eta)
-        a_f = fem.form([[a_vv, a_vp], [a_pv, None]])
-        L_f = fem.form(inlet_traction(V, dp, ds(_INLET)))
-        bar_dofs_f = fem.locate_dofs_geometrical(V, on_bar)
-        wall_dofs = fem.locate_dofs_geometrical(
-            V, lambda x: np.isclose(x[1], 0.0, atol=tol) | np.isclose(x[1], H, atol=tol) | on_bar(x)
-        )
-        bc_f = fem.dirichletbc(np.zeros(2, dtype=default_scalar_type), wall_dofs, V)
-        f_v = fem.Function(V)  # the inlet traction load, without boundary conditions
-        dolfinx.fem.petsc.assemble_vector(f_v.x.petsc_vec, L_f)
-        f_v.x.petsc_vec.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        f_v.x.scatter_forward()
-        rhs_v = fem.Function(V)
-        rhs_v.x.array[:] = f_v.x.array
-        bc_f.set(rhs_v.x.array)
-        b_f = _block_vector([rhs_v, fem.Function(Q)])
-    v, p = fem.Function(V, name="velocity"), fem.Function(Q, name="pressure")
-    with t.phase("fluid solve"):
-        _solve(a_f, b_f, [v, p], [bc_f], "fluid")
-
-    # -- reaction forces: residual of the momentum rows without the bar's no-slip ---------
+    on_bar = bar_surface((x0, x1, y1), tol)
+    fluid = solve_fluid(fm, params, fluid_element, on_bar, tol, t)
     with t.phase("reaction"):
-        r = fem.Function(V)
-        A_vv = dolfinx.fem.petsc.assemble_matrix(a_f[0][0])
-        A_vv.assemble()
-        A_vp = dolfinx.fem.petsc.assemble_matrix(a_f[0][1])
-        A_vp.assemble()
-        rv = r.x.petsc_vec
-        A_vv.mult(v.x.petsc_vec, rv)
-        A_vp.multAdd(p.x.petsc_vec, rv, rv)
-        rv.axpy(-1.0, f_v.x.petsc_vec)
-        A_vv.destroy()
-        A_vp.destroy()
-        r.x.scatter_forward()
-        # force of the fluid on the bar = minus the fluid's reaction (outward normal
-        # of the fluid points into the bar)
-        force = -r.x.array.reshape(-1, 2)
-        n_own_f = V.dofmap.index_map.size_local
-        own_bar = bar_dofs_f[bar_dofs_f < n_own_f]
-        total_force = comm.allreduce(force[own_bar].sum(axis=0), op=MPI.SUM)
-
-        # transfer to the solid through the parent grid's Q2 dofs
-        Vp = fem.functionspace(parent, ("Lagrange", 2))
-        imap_p = Vp.dofmap.index_map
-        val = dolfinx.la.vector(imap_p, bs=3)  # (fx, fy, 1) per node
-        fdofs, pdofs = _parent_dofs(V, fluid_cells, Vp, bar_dofs_f)
-        arr = val.array.reshape(-1, 3)
-        arr[pdofs, :2] = force[fdofs]
-        arr[pdofs, 2] = 1.0
-        val.scatter_reverse(dolfinx.la.InsertMode.add)
-        n_own_p = imap_p.size_local
-        own = arr[:n_own_p]
-        hit = own[:, 2] > 0
-        own[hit, :2] /= own[hit, 2:3]
-        val.scatter_forward()
-
-    # -- solid ----------------------------------------------------------------------------
-    with t.phase("solid assembly"):
-        W = fem.functionspace(sm, ("Lagrange", 2, (2,)))
-        R = fem.functionspace(sm, _pressure_element(sm, solid_element))
-        mu = fem.Constant(sm, default_scalar_type(params.mu))
-        a_uu, a_up, a_pu = elasticity_blocks(W, R, mu)
-        a_s = fem.form([[a_uu, a_up], [a_pu, None]])
-        pinned = fem.locate_dofs_geometrical(W, lambda x: np.isclose(x[1], 0.0, atol=tol))
-        bc_s = fem.dirichletbc(np.zeros(2, dtype=default_scalar_type), pinned, W)
-        bar_dofs_s = fem.locate_dofs_geometrical(W, on_bar)
-        sdofs, spdofs = _parent_dofs(W, solid_cells, Vp, bar_dofs_s)
-        load = fem.Function(W, name="load")
-        got = arr[spdofs]
-        if not np.all(got[:, 2] > 0):
-            raise RuntimeError("an interface node of the solid received no fluid force")
-        load.x.array.reshape(-1, 2)[sdofs] = got[:, :2]
-        bc_s.set(load.x.array)  # the pinned nodes' share goes to the support
-        n_own_s = W.dofmap.index_map.size_local
-        own_s = sdofs[sdofs < n_own_s]
-        load_total = comm.allreduce(load.x.array.reshape(-1, 2)[own_s].sum(axis=0), op=MPI.SUM)
-        b_s = _block_vector([load, fem.Function(R)])
-    u, ps = fem.Function(W, name="displacement"), fem.Function(R, name="solid_pressure")
-    with t.phase("solid solve"):
-        _solve(a_s, b_s, [u, ps], [bc_s], "solid")
-
-    # -- strains: lumped L2 projection onto vector Q2 -------------------------------------
+        total_force, Vp, nodal = bar_forces(fluid, parent, fluid_cells, comm)
+    solid, load_total = solve_solid(
+        sm, params, solid_element, on_bar, tol, (Vp, solid_cells, nodal), comm, t
+    )
     with t.phase("strain"):
-        T = fem.functionspace(sm, ("Lagrange", 2, (3,)))
-        tt = ufl.TestFunction(T)
-        num = dolfinx.fem.petsc.assemble_vector(
-            fem.form(ufl.inner(strain_components(u), tt) * ufl.dx)
-        )
-        den = dolfinx.fem.petsc.assemble_vector(
-            fem.form(ufl.inner(ufl.as_vector([1.0, 1.0, 1.0]), tt) * ufl.dx)
-        )
-        for vec in (num, den):
-            vec.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        num.pointwiseDivide(num, den)
-        n_own_t = T.dofmap.index_map.size_local
-        eps = num.getArray(readonly=True).reshape(-1, 3)[:n_own_t].copy()
-        num.destroy()
-        den.destroy()
-
-    # -- global results -------------------------------------------------------------------
+        strain = strains(solid.u)
     with t.phase("output"):
-        xw = W.tabulate_dof_coordinates()[:n_own_s]
-        xt = T.tabulate_dof_coordinates()[:n_own_t]
-        uu = u.x.array.reshape(-1, 2)[:n_own_s]
-        left = np.flatnonzero(np.isclose(xw[:, 0], x0, atol=tol))
-        left_t = np.flatnonzero(np.isclose(xt[:, 0], x0, atol=tol))
-        ys, uxy = _gather(comm, xw[left, 1], uu[left])
-        yt, et = _gather(comm, xt[left_t, 1], eps[left_t])
-        order, order_t = np.argsort(ys, kind="stable"), np.argsort(yt, kind="stable")
-        ys, uxy, yt, et = ys[order], uxy[order], yt[order_t], et[order_t]
-        if not np.allclose(ys, yt, rtol=0.0, atol=tol):
-            raise RuntimeError("strain and displacement nodes differ on the left side")
-        du = np.linalg.norm(uxy, axis=1)
-        umax = comm.allreduce(float(np.max(np.linalg.norm(uu, axis=1), initial=0.0)), op=MPI.MAX)
-
-        def size(S):
-            return S.dofmap.index_map.size_global * S.dofmap.index_map_bs
-
-        dofs = {
-            "fluid_velocity": size(V),
-            "fluid_pressure": size(Q),
-            "solid_displacement": size(W),
-            "solid_pressure": size(R),
-        }
-        dofs["fluid"] = dofs["fluid_velocity"] + dofs["fluid_pressure"]
-        dofs["solid"] = dofs["solid_displacement"] + dofs["solid_pressure"]
-        dofs["total"] = dofs["fluid"] + dofs["solid"]
+        side = left_side(solid.u, strain, x0, tol, comm)
+        dofs = _dofs(fluid, solid)
     times = t.as_dict()
     times = {k: comm.allreduce(val_, op=MPI.MAX) for k, val_ in sorted(times.items())}
+    ys, uxy, du, et = side["y"], side["ux_uy"], side["du"], side["eps"]
     return {
         "left_side": {
             "x": x0,
@@ -412,7 +257,7 @@ def solve_reference(
         },
         "force_on_bar": {"x": float(total_force[0]), "y": float(total_force[1])},
         "load_on_solid": {"x": float(load_total[0]), "y": float(load_total[1])},
-        "max_displacement": umax,
+        "max_displacement": side["umax"],
         "dofs": dofs,
         "timings": times,
         "discretisation": {
@@ -423,6 +268,24 @@ def solve_reference(
             "solid_cells": sm.topology.index_map(2).size_global,
         },
     }
+
+
+def _dofs(fluid: Mixed, solid: Mixed) -> dict[str, int]:
+    """The global unknowns of each field, each problem and in all."""
+
+    def size(S):
+        return S.dofmap.index_map.size_global * S.dofmap.index_map_bs
+
+    dofs = {
+        "fluid_velocity": size(fluid.V),
+        "fluid_pressure": size(fluid.Q),
+        "solid_displacement": size(solid.V),
+        "solid_pressure": size(solid.Q),
+    }
+    dofs["fluid"] = dofs["fluid_velocity"] + dofs["fluid_pressure"]
+    dofs["solid"] = dofs["solid_displacement"] + dofs["solid_pressure"]
+    dofs["total"] = dofs["fluid"] + dofs["solid"]
+    return dofs
 
 
 def compare_with_reference(

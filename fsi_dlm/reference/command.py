@@ -21,13 +21,13 @@ from mpi4py import MPI
 from fsi_dlm.errors import ConfigError
 from fsi_dlm.problems.parameters import Parameters
 from fsi_dlm.reference.channel_bar import (
-    ELEMENTS,
     PARAMETER_OPTIONS,
-    _grid,
+    grid_cells,
     solve_reference,
     write_summary,
 )
-from fsi_dlm.reference.common import _prepare_output
+from fsi_dlm.reference.channel_bar_steps import ELEMENTS
+from fsi_dlm.reference.common import prepare_output
 from fsi_dlm.reference.generic import main_problem
 from fsi_dlm.timing import Timings
 
@@ -119,8 +119,8 @@ def main(args: argparse.Namespace) -> int:
     )
     timings = Timings()
     params, cells = _parameters(args)
-    _grid(params, cells)
-    _prepare_output(args.output, comm)
+    grid_cells(params, cells)
+    prepare_output(args.output, comm)
     logger.info(
         "body-fitted reference: %d cells per unit length, fluid %s, solid %s, %d process(es)",
         cells,

@@ -6,7 +6,8 @@
 """The body-fitted reference of ``confined-cylinder``: steady Oldroyd-B flow past the cylinder.
 
 ``python -m fsi_dlm reference --problem confined-cylinder [--wi WI] [--h H]``
-meshes the half channel around the cylinder (:func:`fsi_dlm.reference.viscoelastic.confined_cylinder_mesh`),
+meshes the half channel around the cylinder
+(:func:`fsi_dlm.reference.channel_meshes.confined_cylinder_mesh`),
 solves DEVSS-G/SUPG Oldroyd-B flow by Newton's method with continuation in Wi
 (:class:`fsi_dlm.reference.viscoelastic.SteadyOldroydB`) and writes the drag
 factor ``K`` at each Wi reached to ``summary.json``.
@@ -25,8 +26,9 @@ from mpi4py import MPI
 from fsi_dlm.errors import ConfigError
 from fsi_dlm.problems import confined_cylinder as problem
 from fsi_dlm.problems import plain
+from fsi_dlm.reference.channel_meshes import confined_cylinder_mesh
 from fsi_dlm.reference.results import write_results
-from fsi_dlm.reference.viscoelastic import OldroydB, SteadyOldroydB, confined_cylinder_mesh
+from fsi_dlm.reference.viscoelastic import OldroydB, SteadyOldroydB
 
 __all__ = ["FIELDS", "H_DEFAULT", "KIND", "WI_STEP", "continuation_path", "fluid", "reference"]
 

@@ -122,6 +122,7 @@ def particle_reference(
     """
     from fsi_dlm import problems
     from fsi_dlm.reference import particle as bp
+    from fsi_dlm.reference.particle_deformation import deformation
 
     t = timings if timings is not None else Timings()
     s = bp.particle(setup)
@@ -135,7 +136,7 @@ def particle_reference(
     if orbit_n is not None and (isinstance(orbit_n, bool) or orbit_n < 1):
         raise ConfigError(f"--orbit = {orbit_n!r}: must be a positive integer")
     if deform:
-        res = bp.deformation(setup, h, comm, h_solid, t)
+        res = deformation(setup, h, comm, h_solid, t)
         shape, solids = res["deformed"], [res.pop("solid")]
     else:
         res = bp.torque_free(setup, h, comm, h_solid, t, keep=True)

@@ -16,7 +16,9 @@ interface of solid ``i`` (cells: :data:`FLUID`, ``2 + i``).
 
 Also here: the geometric matching of facets to the segments of another mesh's
 facets (:func:`segments`, :func:`on_segments`), by which the reference finds a
-solid's pinned part and a fluid boundary part given only by a tag.
+solid's pinned part and a fluid boundary part given only by a tag, and the
+tags of the problem's boundary parts on the fluid's outer boundary
+(:func:`outer_tags`).
 """
 
 import contextlib
@@ -42,6 +44,7 @@ __all__ = [
     "facets_on",
     "length",
     "on_segments",
+    "outer_tags",
     "segments",
     "size_of",
 ]
@@ -325,6 +328,37 @@ def facets_on(
     pts = np.concatenate([ends[:, 0], ends[:, 1], ends.mean(axis=1)])
     ok = on_segments(pts, segs, tol).reshape(3, -1).all(axis=0)
     return facets[ok].astype(np.int32)
+
+
+def outer_tags(setup: Setup, bm: BodyFittedMesh, tol: float, comm: MPI.Comm) -> dmesh.MeshTags:
+    """The fluid's outer facets tagged ``k`` by the ``k``-th boundary part (the first part wins).
+
+    A part given by a marker takes the facets whose vertices it marks; one given by
+    a tag only, the facets lying on that part's facets of the DLM fluid mesh
+    (within ``tol``).
+
+    Raises:
+        ConfigError: A part with neither a marker nor a tag.
+    """
+    fm, fluid, fdim = bm.fluid, setup.fluid, 1
+    fm.topology.create_connectivity(fdim, 2)
+    nfacets = fm.topology.index_map(fdim).size_local + fm.topology.index_map(fdim).num_ghosts
+    outer = bm.fluid_facets.find(OUTER)
+    is_outer = np.zeros(nfacets, dtype=bool)
+    is_outer[outer] = True
+    taken = np.zeros(nfacets, dtype=np.int32)
+    for k, b in enumerate(fluid.boundaries, start=1):
+        if b.marker is not None:
+            found = dmesh.locate_entities_boundary(fm, fdim, b.marker)
+        elif b.tag is not None:
+            segs = segments(fluid.mesh, fluid.facet_tags.find(b.tag), comm)
+            found = facets_on(fm, outer, segs, tol)
+        else:
+            raise ConfigError(f"fluid boundary {b.name!r}: has neither a marker nor a tag")
+        found = found[is_outer[found] & (taken[found] == 0)]
+        taken[found] = k
+    tagged = np.flatnonzero(taken).astype(np.int32)
+    return dmesh.meshtags(fm, fdim, tagged, taken[tagged])
 
 
 def size_of(msh: dmesh.Mesh, comm: MPI.Comm) -> float:

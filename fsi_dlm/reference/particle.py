@@ -31,19 +31,12 @@ of the major axis (re-meshed each time); the period
 (the integrand has period ``pi``; the midpoint rule, spectrally accurate for a
 smooth periodic integrand). Jeffery's unbounded rate: :func:`jeffery_omega`.
 
-**Static deformation** (:func:`deformation`). To first order in the capillary
-number the steady particle is the undeformed one at rest (torque-free at
-``omega* = 0``, as in planar elongation): the consistent surface forces of the
-torque-free rigid particle load the solid (meshed in the same gmsh model,
-sharing the interface nodes) in incompressible linear elasticity (P2-P1,
-``mu = solid.mu``). The solid is free: the load's projection on the three
-rigid modes over the loaded dofs is removed (reported as ``imbalance``),
-three dofs are pinned (both components nearest the centre, ``y`` at the node
-furthest along ``x``; their reactions vanish for a balanced load) and the
-rigid motion is removed afterwards (zero mean displacement and rotation, the
-L2 projection). :func:`moments`: area, centroid, angle and Taylor deformation
-``D = (L - B) / (L + B)`` of the deformed shape ``x = X + u``, exact integrals
-``int f(X + u) det(I + grad u) dX`` over the P2 displacement.
+**Shape** (:func:`moments`): area, centroid, angle and Taylor deformation
+``D = (L - B) / (L + B)`` of the shape ``x = X + u``, exact integrals
+``int f(X + u) det(I + grad u) dX`` over the P2 displacement ``u`` (none: the
+undeformed mesh).
+
+**Static deformation**: :mod:`fsi_dlm.reference.particle_deformation`.
 
 The command is in :mod:`fsi_dlm.reference.generic` (``--orbit N``).
 """
@@ -64,22 +57,21 @@ from dolfinx import default_scalar_type, fem
 from dolfinx import mesh as dmesh
 from fsi_dlm.engine.solver_options import SOLVER_OPTIONS, scoped_options
 from fsi_dlm.errors import ConfigError
-from fsi_dlm.forms import elasticity_blocks, stokes_blocks
+from fsi_dlm.forms import stokes_blocks
 from fsi_dlm.geometry.shapes import Ellipse
-from fsi_dlm.reference.bodyfitted import SolidResult, _gather_p2
-from fsi_dlm.reference.common import _PREFIX, _block_vector, _parent_dofs, _solve
-from fsi_dlm.reference.mesh import OUTER, create_mesh, facets_on, segments, size_of
+from fsi_dlm.reference.common import PREFIX, block_vector, constant
+from fsi_dlm.reference.mesh import OUTER, create_mesh, outer_tags, size_of
 from fsi_dlm.spec.conditions import NoSlip, Velocity
 from fsi_dlm.spec.problem import Setup, Solid
 from fsi_dlm.timing import Timings
 
 __all__ = [
-    "deformation",
     "jeffery_omega",
     "moments",
     "orbit",
     "particle",
     "rotated",
+    "rotation_field",
     "torque_free",
 ]
 
@@ -112,58 +104,26 @@ def jeffery_omega(phi, a: float, b: float, gamma: float) -> np.ndarray:
     return -gamma * (a**2 * np.sin(phi) ** 2 + b**2 * np.cos(phi) ** 2) / (a**2 + b**2)
 
 
-def _constant(msh: dmesh.Mesh, value) -> fem.Constant:
-    return fem.Constant(msh, np.asarray(value, dtype=default_scalar_type))
-
-
-def _outer_tags(setup: Setup, bm, comm: MPI.Comm) -> dmesh.MeshTags:
-    """The fluid's outer facets tagged ``k`` by boundary part ``k`` (first part wins)."""
-    fm, fluid, fdim = bm.fluid, setup.fluid, 1
-    tol = 1e-8 * size_of(fluid.mesh, comm)
-    fm.topology.create_connectivity(fdim, 2)
-    nfacets = fm.topology.index_map(fdim).size_local + fm.topology.index_map(fdim).num_ghosts
-    outer = bm.fluid_facets.find(OUTER)
-    is_outer = np.zeros(nfacets, dtype=bool)
-    is_outer[outer] = True
-    taken = np.zeros(nfacets, dtype=np.int32)
-    for k, b in enumerate(fluid.boundaries, start=1):
-        if b.marker is not None:
-            found = dmesh.locate_entities_boundary(fm, fdim, b.marker)
-        elif b.tag is not None:
-            found = facets_on(
-                fm, outer, segments(fluid.mesh, fluid.facet_tags.find(b.tag), comm), tol
-            )
-        else:
-            raise ConfigError(f"fluid boundary {b.name!r}: has neither a marker nor a tag")
-        found = found[is_outer[found] & (taken[found] == 0)]
-        taken[found] = k
-    tagged = np.flatnonzero(taken).astype(np.int32)
-    return dmesh.meshtags(fm, fdim, tagged, taken[tagged])
-
-
 def _sum_owned(values: np.ndarray, dofs: np.ndarray, n_own: int, comm: MPI.Comm) -> np.ndarray:
     mine = dofs[dofs < n_own]
     return comm.allreduce(np.asarray(values[mine].sum(axis=0), dtype=float), op=MPI.SUM)
 
 
-def _rotation_field(x: np.ndarray, center: np.ndarray) -> np.ndarray:
+def rotation_field(x: np.ndarray, center: np.ndarray) -> np.ndarray:
+    """The unit rotation ``(-(y - y_c), x - x_c)`` about ``center`` at the points ``x`` (n, 2)."""
     return np.column_stack([-(x[:, 1] - center[1]), x[:, 0] - center[0]])
 
 
-def _stokes(setup: Setup, bm, comm: MPI.Comm) -> dict[str, Any]:
-    """Solve the background flow (particle at rest) and the unit rotation (box at rest).
+def _require_closed_box(fluid, bm, ft: dmesh.MeshTags, comm: MPI.Comm) -> None:
+    """A velocity (or no slip) on the whole outer boundary and no body force.
 
-    Returns:
-        ``V``, the particle's velocity dofs ``dofs``, the nodal forces of the fluid on
-        the particle in both cases ``forces`` (two (n, 2) arrays over the local dofs of
-        ``V``) and the unknowns ``dofs_total``.
+    Raises:
+        ConfigError: Otherwise.
     """
-    fm, fluid, fdim = bm.fluid, setup.fluid, 1
-    center = np.asarray(particle(setup).shape.center, dtype=float)
-    ft = _outer_tags(setup, bm, comm)
+    fdim = 1
     outer = bm.fluid_facets.find(OUTER)
     bare = comm.allreduce(
-        len(np.setdiff1d(outer[outer < fm.topology.index_map(fdim).size_local], ft.indices)),
+        len(np.setdiff1d(outer[outer < bm.fluid.topology.index_map(fdim).size_local], ft.indices)),
         op=MPI.SUM,
     )
     for b in fluid.boundaries:
@@ -174,8 +134,16 @@ def _stokes(setup: Setup, bm, comm: MPI.Comm) -> dict[str, Any]:
             "the free-particle reference needs a closed box: a velocity (or no-slip) on "
             "its whole boundary and no body force"
         )
-    V, Q = fem.functionspace(fm, ("Lagrange", 2, (2,))), fem.functionspace(fm, ("Lagrange", 1))
-    a_vv, a_vp, a_pv = stokes_blocks(V, Q, _constant(fm, fluid.eta))
+
+
+def _box_velocity(
+    fluid, V: fem.FunctionSpace, ft: dmesh.MeshTags
+) -> tuple[fem.Function, list[np.ndarray]]:
+    """The problem's velocity on the box's boundary parts, and each part's dofs.
+
+    Where parts meet, the first part's value wins.
+    """
+    fdim = 1
     g_box, fixed = fem.Function(V), []
     for k, b in reversed(list(enumerate(fluid.boundaries, start=1))):  # the first part wins
         dofs = fem.locate_dofs_topological(V, fdim, ft.find(k))
@@ -188,33 +156,81 @@ def _stokes(setup: Setup, bm, comm: MPI.Comm) -> dict[str, Any]:
         elif isinstance(c, Velocity):
             value[:] = np.asarray(c.value, dtype=float)
         g_box.x.array.reshape(-1, 2)[dofs] = value
+    return g_box, fixed
+
+
+def _stokes(setup: Setup, bm, comm: MPI.Comm) -> dict[str, Any]:
+    """Solve the background flow (particle at rest) and the unit rotation (box at rest).
+
+    Returns:
+        ``V``, the particle's velocity dofs ``dofs``, the nodal forces of the fluid on
+        the particle in both cases ``forces`` (two (n, 2) arrays over the local dofs of
+        ``V``), the dof coordinates ``x``, the particle's ``center`` and the
+        ``unknowns``.
+    """
+    fm, fluid, fdim = bm.fluid, setup.fluid, 1
+    center = np.asarray(particle(setup).shape.center, dtype=float)
+    ft = outer_tags(setup, bm, 1e-8 * size_of(fluid.mesh, comm), comm)
+    _require_closed_box(fluid, bm, ft, comm)
+    V, Q = fem.functionspace(fm, ("Lagrange", 2, (2,))), fem.functionspace(fm, ("Lagrange", 1))
+    a_vv, a_vp, a_pv = stokes_blocks(V, Q, constant(fm, fluid.eta))
+    g_box, fixed = _box_velocity(fluid, V, ft)
     pdofs = fem.locate_dofs_topological(V, fdim, bm.fluid_facets.find(2))
     g_box.x.array.reshape(-1, 2)[pdofs] = 0.0
     g_rot = fem.Function(V)
     x = V.tabulate_dof_coordinates()[:, :2]
-    g_rot.x.array.reshape(-1, 2)[pdofs] = _rotation_field(x[pdofs], center)
+    g_rot.x.array.reshape(-1, 2)[pdofs] = rotation_field(x[pdofs], center)
     every = np.unique(np.concatenate([pdofs, *fixed])).astype(np.int32)
     pin = np.arange(min(1, Q.dofmap.index_map.size_local) if comm.rank == 0 else 0, dtype=np.int32)
     bcs = [
         fem.dirichletbc(np.zeros(2, dtype=default_scalar_type), every, V),
         fem.dirichletbc(default_scalar_type(0.0), pin, Q),  # one pressure dof
     ]
-    a_pp = _constant(fm, 0.0) * ufl.TrialFunction(Q) * ufl.TestFunction(Q) * ufl.dx
+    a_pp = constant(fm, 0.0) * ufl.TrialFunction(Q) * ufl.TestFunction(Q) * ufl.dx
     a_f = fem.form([[a_vv, a_vp], [a_pv, a_pp]])
+    forces = _reactions(a_f, bcs, (V, Q), (every, pin), (g_box, g_rot), comm)
+    total = 2 * V.dofmap.index_map.size_global + Q.dofmap.index_map.size_global
+    return {"V": V, "dofs": pdofs, "forces": forces, "x": x, "center": center, "unknowns": total}
+
+
+def _reactions(
+    a_f,
+    bcs: list,
+    spaces: tuple[fem.FunctionSpace, fem.FunctionSpace],
+    fixed: tuple[np.ndarray, np.ndarray],
+    boundary_values,
+    comm: MPI.Comm,
+) -> list[np.ndarray]:
+    """Stokes with each of ``boundary_values`` (one factorisation), and its nodal reactions.
+
+    Args:
+        a_f: The block form (its pressure block zero, holding the pinned dof).
+        bcs: The homogeneous conditions: the velocity at the ``fixed[0]`` dofs,
+            the pressure at the ``fixed[1]`` dofs.
+        spaces: The velocity and pressure spaces.
+        fixed: The velocity dofs with a prescribed value and the pinned pressure dof.
+        boundary_values: Velocity functions holding the prescribed values.
+        comm: Communicator.
+
+    Returns:
+        Per boundary value, the forces of the fluid at the velocity nodes (minus
+        the momentum residual without boundary conditions), shape ``(n, 2)``.
+    """
+    (V, Q), (every, pin) = spaces, fixed
     A = [dolfinx.fem.petsc.assemble_matrix(a) for a in (a_f[0][0], a_f[0][1], a_f[1][0])]
     for M in A:
         M.assemble()
     K = dolfinx.fem.petsc.assemble_matrix(a_f, bcs=bcs, kind="mpi")
     K.assemble()
     ksp = PETSc.KSP().create(comm)
-    prefix = f"{_PREFIX}particle_fluid_"
+    prefix = f"{PREFIX}particle_fluid_"
     ksp.setOptionsPrefix(prefix)
     ksp.setOperators(K)
     unrolled = (2 * every[:, None] + np.arange(2)).ravel()
     forces = []
     with scoped_options(prefix, SOLVER_OPTIONS["lu"]):
         ksp.setFromOptions()
-        for g in (g_box, g_rot):
+        for g in boundary_values:
             rhs_v, rhs_p = fem.Function(V), fem.Function(Q)
             A[0].mult(g.x.petsc_vec, rhs_v.x.petsc_vec)  # lifting: -A g
             rhs_v.x.petsc_vec.scale(-1.0)
@@ -224,7 +240,7 @@ def _stokes(setup: Setup, bm, comm: MPI.Comm) -> dict[str, Any]:
             rhs_p.x.scatter_forward()
             rhs_v.x.array[unrolled] = g.x.array[unrolled]
             rhs_p.x.array[pin] = 0.0
-            b = _block_vector([rhs_v, rhs_p])
+            b = block_vector([rhs_v, rhs_p])
             sol = dolfinx.fem.petsc.create_vector([V, Q], kind="mpi")
             ksp.solve(b, sol)
             if ksp.getConvergedReason() < 0:
@@ -241,8 +257,7 @@ def _stokes(setup: Setup, bm, comm: MPI.Comm) -> dict[str, Any]:
     ksp.destroy()
     for M in [*A, K]:
         M.destroy()
-    total = 2 * V.dofmap.index_map.size_global + Q.dofmap.index_map.size_global
-    return {"V": V, "dofs": pdofs, "forces": forces, "x": x, "center": center, "unknowns": total}
+    return forces
 
 
 def _mesh_info(bm) -> dict[str, Any]:
@@ -288,7 +303,7 @@ def torque_free(
         st = _stokes(setup, bm, comm)
     V, dofs, x, center = st["V"], st["dofs"], st["x"], st["center"]
     n_own = V.dofmap.index_map.size_local
-    rot = _rotation_field(x, center)
+    rot = rotation_field(x, center)
     F = [_sum_owned(f, dofs, n_own, comm) for f in st["forces"]]
     T = [float(_sum_owned(np.einsum("ij,ij->i", f, rot), dofs, n_own, comm)) for f in st["forces"]]
     if not T[1] < 0.0:
@@ -350,7 +365,7 @@ def moments(msh: dmesh.Mesh, u: fem.Function | None = None) -> dict[str, Any]:
     comm = msh.comm
     X = ufl.SpatialCoordinate(msh)
     if u is None:
-        x, J = X, _constant(msh, 1.0)
+        x, J = X, constant(msh, 1.0)
     else:
         x, J = X + u, ufl.det(ufl.Identity(2) + ufl.grad(u))
     dx = ufl.dx(domain=msh, metadata={"quadrature_degree": 6})
@@ -358,7 +373,7 @@ def moments(msh: dmesh.Mesh, u: fem.Function | None = None) -> dict[str, Any]:
     def integral(f) -> float:
         return comm.allreduce(fem.assemble_scalar(fem.form(f * J * dx)), op=MPI.SUM)
 
-    area = integral(_constant(msh, 1.0))
+    area = integral(constant(msh, 1.0))
     c = np.array([integral(x[i]) for i in range(2)]) / area
     M = np.array([[integral((x[i] - c[i]) * (x[j] - c[j])) for j in range(2)] for i in range(2)])
     m2, m1 = np.linalg.eigvalsh(M)
@@ -371,127 +386,3 @@ def moments(msh: dmesh.Mesh, u: fem.Function | None = None) -> dict[str, Any]:
         "D": float((L - B) / (L + B)),
         "second_moments": M.tolist(),
     }
-
-
-def _locate(values: np.ndarray, comm: MPI.Comm, largest: bool) -> tuple[int, int]:
-    """``(rank, local index)`` of the smallest (largest) of the owned ``values`` over ``comm``."""
-    sign = -1.0 if largest else 1.0
-    k = int(np.argmin(sign * values)) if len(values) else -1
-    best = sign * values[k] if len(values) else math.inf
-    _, rank = comm.allreduce((float(best), comm.rank), op=MPI.MINLOC)
-    return rank, k
-
-
-def _rigid_part(u: fem.Function):
-    """The L2 projection of ``u`` on the rigid motions, as a function of points (n, 2)."""
-    msh = u.function_space.mesh
-    comm, X = msh.comm, ufl.SpatialCoordinate(msh)
-
-    def integral(f) -> float:
-        return comm.allreduce(fem.assemble_scalar(fem.form(f * ufl.dx(domain=msh))), op=MPI.SUM)
-
-    area = integral(_constant(msh, 1.0))
-    c = np.array([integral(X[i]) for i in range(2)]) / area
-    mean = np.array([integral(u[i]) for i in range(2)]) / area
-    r = X - _constant(msh, c)
-    spin = integral(r[0] * u[1] - r[1] * u[0]) / integral(ufl.inner(r, r))
-    return lambda x: mean + spin * _rotation_field(x, c)
-
-
-def deformation(
-    setup: Setup,
-    h: float,
-    comm: MPI.Comm = MPI.COMM_WORLD,
-    h_solid: float | None = None,
-    timings: Timings | None = None,
-) -> dict[str, Any]:
-    """The linearised static deformation of the free particle (collective).
-
-    Returns:
-        :func:`torque_free`'s values (the rigid particle), ``imbalance`` (``[Fx, Fy, T]``
-        of the load removed to balance it), ``solid`` (a
-        :class:`~fsi_dlm.reference.bodyfitted.SolidResult`: the displacement, rigid motion
-        removed), ``reference`` and ``deformed`` (:func:`moments` of the undeformed and
-        deformed solid), ``dofs``; all global but ``solid.u``.
-    """
-    t = timings if timings is not None else Timings()
-    s = particle(setup)
-    out = torque_free(setup, h, comm, h_solid, t, keep=True)
-    bm, V, fdofs = out.pop("mesh_data"), out.pop("V"), out.pop("particle_dofs")
-    force = out.pop("nodal_force")
-    center = np.asarray(s.shape.center, dtype=float)
-    with t.phase("solid assembly"):
-        Vp = fem.functionspace(bm.parent, ("Lagrange", 2))
-        val = dolfinx.la.vector(Vp.dofmap.index_map, bs=3)  # (fx, fy, 1) per node
-        arr = val.array.reshape(-1, 3)
-        vd, pd = _parent_dofs(V, bm.fluid_cells, Vp, fdofs)
-        arr[pd, :2], arr[pd, 2] = force[vd], 1.0
-        val.scatter_reverse(dolfinx.la.InsertMode.add)
-        own = arr[: Vp.dofmap.index_map.size_local]
-        hit = own[:, 2] > 0
-        own[hit, :2] /= own[hit, 2:3]
-        val.scatter_forward()
-        sm, scells, stags = bm.solids[0]
-        W = fem.functionspace(sm, ("Lagrange", 2, (2,)))
-        R = fem.functionspace(sm, ("Lagrange", 1))
-        a_uu, a_up, a_pu = elasticity_blocks(W, R, _constant(sm, s.mu))
-        a_s = fem.form([[a_uu, a_up], [a_pu, None]])
-        sm.topology.create_connectivity(1, 2)
-        wet = fem.locate_dofs_topological(W, 1, stags.find(2))
-        sdofs, spdofs = _parent_dofs(W, scells, Vp, wet)
-        if not np.all(arr[spdofs, 2] > 0):
-            raise RuntimeError(f"solid {s.name!r}: a surface node got no fluid force")
-        load = fem.Function(W, name="load")
-        f = load.x.array.reshape(-1, 2)
-        f[sdofs] = arr[spdofs, :2]
-        # balance the load: remove its projection on the rigid modes over the loaded dofs
-        X = W.tabulate_dof_coordinates()[:, :2]
-        n_own = W.dofmap.index_map.size_local
-        modes = [np.tile(e, (len(X), 1)) for e in np.eye(2)] + [_rotation_field(X, center)]
-        mine = sdofs[sdofs < n_own]
-        rm = np.stack([m[mine].ravel() for m in modes])
-        gram = comm.allreduce(rm @ rm.T, op=MPI.SUM)
-        moment = comm.allreduce(rm @ f[mine].ravel(), op=MPI.SUM)
-        coef = np.linalg.solve(gram, moment)
-        f[sdofs] -= sum(c * m[sdofs] for c, m in zip(coef, modes, strict=True))
-        # pin both components nearest the centre and y at the node furthest along x
-        d = X[:n_own] - center
-        rank_a, ka = _locate(np.linalg.norm(d, axis=1), comm, largest=False)
-        xa = comm.bcast(d[ka] if comm.rank == rank_a else None, root=rank_a)
-        rank_b, kb = _locate(np.abs(d[:, 0] - xa[0]), comm, largest=True)
-        a_dofs = np.array([ka] if comm.rank == rank_a else [], dtype=np.int32)
-        b_dofs = np.array([2 * kb + 1] if comm.rank == rank_b else [], dtype=np.int32)
-        bcs = [
-            fem.dirichletbc(np.zeros(2, dtype=default_scalar_type), a_dofs, W),
-            fem.dirichletbc(default_scalar_type(0.0), b_dofs, W.sub(1)),
-        ]
-        for bc in bcs:
-            bc.set(load.x.array)
-        b_s = _block_vector([load, fem.Function(R)])
-    u, ps = fem.Function(W, name="displacement"), fem.Function(R, name="solid_pressure")
-    with t.phase("solid solve"):
-        _solve(a_s, b_s, [u, ps], bcs, "particle_solid")
-    with t.phase("output"):
-        rigid = _rigid_part(u)
-        u.x.array.reshape(-1, 2)[:] -= rigid(X)
-        u.x.scatter_forward()
-        points, values, cells = _gather_p2(u, comm)
-    sdofs_total = 2 * W.dofmap.index_map.size_global + R.dofmap.index_map.size_global
-    out["dofs"]["solid"] = sdofs_total
-    out.update(
-        imbalance=[float(v) for v in moment],
-        reference=moments(sm),
-        deformed=moments(sm, u),
-        solid=SolidResult(
-            name=s.name,
-            u=u,
-            points=points,
-            displacement=values,
-            cells=cells,
-            force=[float(v) for v in moment[:2]],
-            load=[0.0, 0.0],
-            dofs=sdofs_total,
-            max_displacement=float(np.max(np.linalg.norm(values, axis=1), initial=0.0)),
-        ),
-    )
-    return out

@@ -26,7 +26,7 @@ from fsi_dlm import __version__
 from fsi_dlm.errors import ConfigError
 from fsi_dlm.io.files import atomic_write_json
 from fsi_dlm.reference.bodyfitted import P2_ORDER
-from fsi_dlm.reference.common import _prepare_output
+from fsi_dlm.reference.common import prepare_output
 
 __all__ = ["KIND", "write_results"]
 
@@ -69,7 +69,7 @@ def write_results(
             raise ConfigError(
                 f"solid name {s.name!r}: letters, digits and _ . + - only (file names)"
             )
-    _prepare_output(outdir, comm)
+    prepare_output(outdir, comm)
     tmp = Path(
         comm.bcast(tempfile.mkdtemp(dir=outdir, prefix=".reference-") if comm.rank == 0 else None)
     )

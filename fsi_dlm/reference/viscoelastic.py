@@ -17,8 +17,9 @@ benchmark, and DEVSS-G/SUPG needs no compatibility between the stress and
 velocity spaces. The log-conformation form (Fattal and Kupferman, JNNFM 123,
 2004) pays off at higher ``Wi``; it is not implemented.
 
-Boundary conditions (facet tags :data:`INLET`, :data:`OUTLET`, :data:`WALL`,
-:data:`SYMMETRY`, :data:`CYLINDER`):
+Boundary conditions (facet tags :data:`~fsi_dlm.reference.channel_meshes.INLET`,
+``OUTLET``, ``WALL``, ``SYMMETRY``, ``CYLINDER`` of the meshes of
+:mod:`fsi_dlm.reference.channel_meshes`):
 
 * inlet: the parabolic velocity of mean ``U`` and the fully developed
   Poiseuille stress (:func:`poiseuille`), the only inflow boundary of the
@@ -34,7 +35,6 @@ and Suli, 1997: it converges at the rate of the energy norm squared), with the
 boundary integral of ``sigma n`` returned next to it as a check.
 """
 
-import contextlib
 import dataclasses
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -50,26 +50,12 @@ import dolfinx.fem.petsc
 import ufl
 from dolfinx import fem
 from dolfinx import mesh as dmesh
-from fsi_dlm.engine.linear_system import scoped_options
+from fsi_dlm.engine.solver_options import scoped_options
 from fsi_dlm.forms.viscoelastic import oldroyd_b_residual, total_stress
 from fsi_dlm.physics.conformation import ConformationMonitor, min_eigenvalues
-from fsi_dlm.reference.mesh import _gmsh_model
+from fsi_dlm.reference.channel_meshes import CYLINDER, INLET, OUTLET, SYMMETRY, WALL
 
-__all__ = [
-    "CYLINDER",
-    "INLET",
-    "OUTLET",
-    "SYMMETRY",
-    "WALL",
-    "OldroydB",
-    "SteadyOldroydB",
-    "channel_mesh",
-    "confined_cylinder_mesh",
-    "poiseuille",
-]
-
-#: Facet tags of the channel meshes.
-INLET, OUTLET, WALL, SYMMETRY, CYLINDER = 1, 2, 3, 4, 5
+__all__ = ["NEWTON_OPTIONS", "OldroydB", "SteadyOldroydB", "poiseuille"]
 
 #: SNES Newton with MUMPS LU, under the solver's options prefix (never left set).
 NEWTON_OPTIONS: dict[str, object] = {
@@ -139,151 +125,6 @@ def poiseuille(
     return u, 2.0 * lam * fluid.eta_p * du**2, fluid.eta_p * du
 
 
-def channel_mesh(
-    comm: MPI.Comm, length: float, half_width: float, nx: int, ny: int
-) -> tuple[dmesh.Mesh, dmesh.MeshTags]:
-    """Structured triangles of ``[0, length] x [-half_width, half_width]``, facets tagged.
-
-    Returns:
-        The mesh and its facet tags (:data:`INLET` x = 0, :data:`OUTLET`,
-        :data:`WALL` y = +-half_width).
-    """
-    msh = dmesh.create_rectangle(
-        comm,
-        [np.array([0.0, -half_width]), np.array([length, half_width])],
-        [nx, ny],
-        dmesh.CellType.triangle,
-        diagonal=dmesh.DiagonalType.crossed,
-    )
-    tol = 1e-10 * max(length, half_width)
-    parts = {
-        INLET: lambda x: np.isclose(x[0], 0.0, atol=tol),
-        OUTLET: lambda x: np.isclose(x[0], length, atol=tol),
-        WALL: lambda x: np.isclose(np.abs(x[1]), half_width, atol=tol),
-    }
-    return msh, _tag_facets(msh, parts)
-
-
-def _tag_facets(msh: dmesh.Mesh, parts: dict) -> dmesh.MeshTags:
-    fdim = msh.topology.dim - 1
-    msh.topology.create_connectivity(fdim, msh.topology.dim)
-    found = {tag: dmesh.locate_entities_boundary(msh, fdim, f) for tag, f in parts.items()}
-    facets = np.concatenate(list(found.values()))
-    values = np.concatenate([np.full(len(f), tag, dtype=np.int32) for tag, f in found.items()])
-    order = np.argsort(facets, kind="stable")
-    facets, first = np.unique(facets[order], return_index=True)
-    return dmesh.meshtags(msh, fdim, facets.astype(np.int32), values[order][first])
-
-
-def confined_cylinder_mesh(
-    comm: MPI.Comm,
-    h_cylinder: float,
-    h_far: float | None = None,
-    h_wake: float | None = None,
-    R: float = 1.0,
-    L_in: float = 20.0,
-    L_out: float = 20.0,
-    half: bool = True,
-    wake_length: float = 10.0,
-    order: int = 2,
-) -> tuple[dmesh.Mesh, dmesh.MeshTags]:
-    """The gmsh triangle mesh of the confined cylinder (collective; gmsh on rank 0).
-
-    The channel ``[-L_in, L_out] x [-2R, 2R]`` (blockage ``R / 2R = 0.5``) minus
-    the disk of radius ``R`` at the origin; with ``half`` only its upper half
-    ``y >= 0`` (the steady flow is symmetric about ``y = 0``). Mesh size
-    ``h_cylinder`` on the cylinder and within ``R / 4`` of it, growing linearly to
-    ``h_far`` at ``3 R``; ``h_wake`` in the wake ``R < x < R + wake_length R``,
-    ``|y| < R / 2`` (where the polymer stress has its thin downstream layer).
-    Quadratic (curved) triangles by default: with straight edges the polygonal
-    cylinder costs an O(h^2) drag error that hides the discretisation's own.
-
-    Args:
-        comm: Communicator the mesh is distributed over.
-        h_cylinder: Mesh size at the cylinder.
-        h_far: Mesh size away from it (default ``10 h_cylinder``, at most ``R``).
-        h_wake: Mesh size in the wake (default ``2 h_cylinder``).
-        R: Cylinder radius.
-        L_in: Inlet length (upstream of the centre).
-        L_out: Outlet length (downstream of the centre).
-        half: Mesh the upper half (tag :data:`SYMMETRY` on ``y = 0``).
-        wake_length: Length of the refined wake, in radii.
-        order: Geometry order of the triangles (1: straight, 2: curved).
-
-    Returns:
-        The mesh and its facet tags (:data:`INLET`, :data:`OUTLET`, :data:`WALL`,
-        :data:`SYMMETRY`, :data:`CYLINDER`).
-    """
-    h_far = min(10.0 * h_cylinder, R) if h_far is None else h_far
-    h_wake = 2.0 * h_cylinder if h_wake is None else h_wake
-    options = {
-        "Mesh.Algorithm": 6,
-        "Mesh.ElementOrder": order,
-        "Mesh.SecondOrderLinear": 0,
-        "Mesh.MeshSizeMax": h_far,
-        "Mesh.MeshSizeMin": 0.0,
-        "Mesh.MeshSizeFromCurvature": 0,
-        "Mesh.MeshSizeFromPoints": 0,
-        "Mesh.MeshSizeExtendFromBoundary": 0,
-    }
-    from dolfinx.io.gmsh import model_to_mesh
-
-    with _gmsh_model(options) if comm.rank == 0 else contextlib.nullcontext() as gmsh:
-        if comm.rank == 0:
-            occ, model, field = gmsh.model.occ, gmsh.model, gmsh.model.mesh.field
-            y0, H = (0.0 if half else -2.0 * R), 2.0 * R
-            box = occ.addRectangle(-L_in, y0, 0.0, L_in + L_out, H - y0)
-            occ.cut([(2, box)], [(2, occ.addDisk(0.0, 0.0, 0.0, R, R))])
-            occ.synchronize()
-            curves: dict[int, list[int]] = {
-                t: [] for t in (INLET, OUTLET, WALL, SYMMETRY, CYLINDER)
-            }
-            eps = 1e-6 * R
-            for _, c in model.getEntities(1):
-                x0, y_lo, _, x1, y_hi, _ = model.getBoundingBox(1, c)
-                if max(abs(x0), abs(x1), abs(y_lo), abs(y_hi)) <= R + eps:
-                    curves[CYLINDER].append(c)
-                elif x1 < -L_in + eps:
-                    curves[INLET].append(c)
-                elif x0 > L_out - eps:
-                    curves[OUTLET].append(c)
-                elif min(abs(y_lo), abs(y_hi)) > H - eps:
-                    curves[WALL].append(c)
-                else:
-                    curves[SYMMETRY].append(c)
-            model.addPhysicalGroup(2, [s for _, s in model.getEntities(2)], tag=1, name="fluid")
-            for tag, cs in curves.items():
-                if cs:
-                    model.addPhysicalGroup(1, cs, tag=tag)
-            dist = field.add("Distance")
-            field.setNumbers(dist, "CurvesList", curves[CYLINDER])
-            field.setNumber(dist, "Sampling", 400)
-            ring = field.add("Threshold")
-            field.setNumber(ring, "InField", dist)
-            for key, value in (("SizeMin", h_cylinder), ("SizeMax", h_far)):
-                field.setNumber(ring, key, value)
-            field.setNumber(ring, "DistMin", 0.25 * R)
-            field.setNumber(ring, "DistMax", 3.0 * R)
-            wake = field.add("Box")
-            for key, value in (
-                ("VIn", h_wake),
-                ("VOut", h_far),
-                ("XMin", R),
-                ("XMax", R + wake_length * R),
-                ("YMin", -0.5 * R),
-                ("YMax", 0.5 * R),
-                ("Thickness", 1.0 * R),
-            ):
-                field.setNumber(wake, key, value)
-            both = field.add("Min")
-            field.setNumbers(both, "FieldsList", [ring, wake])
-            field.setAsBackgroundMesh(both)
-            model.mesh.generate(2)
-            model.mesh.renumberNodes()
-        data = model_to_mesh(gmsh.model if comm.rank == 0 else None, comm, 0, gdim=2)
-    return data.mesh, data.facet_tags
-
-
 class SteadyOldroydB:
     """Steady Oldroyd-B flow on a tagged channel mesh, by Newton and continuation in Wi.
 
@@ -307,8 +148,8 @@ class SteadyOldroydB:
 
         Args:
             msh: Triangle mesh of the fluid (its facet tags: ``facets``).
-            facets: Facet tags (:data:`INLET` and :data:`OUTLET` required; the
-                others where present).
+            facets: Facet tags (``INLET`` and ``OUTLET`` of
+                :mod:`fsi_dlm.reference.channel_meshes` required; the others where present).
             fluid: Fluid parameters.
             prefix: PETSc options prefix of the SNES (and its KSP and PC).
             alpha: DEVSS viscosity (default ``eta_p``: exactly Stokes at Wi = 0).
@@ -321,8 +162,8 @@ class SteadyOldroydB:
         self.failures: list[dict] = []
         #: The SNES residual norms of the last solve (converged or not).
         self.residuals: list[float] = []
-        #: Positive-definiteness of ``c = I + (lambda / eta_p) tau`` after each converged
-        #: solve (:class:`fsi_dlm.physics.conformation.ConformationMonitor`, ``when`` = ``{"Wi": ..}``).
+        #: Positive-definiteness of ``c = I + (lambda / eta_p) tau`` after each converged solve
+        #: (:class:`fsi_dlm.physics.conformation.ConformationMonitor`, ``when`` = ``{"Wi": ..}``).
         self.monitor = ConformationMonitor(msh.comm, "body-fitted Oldroyd-B")
         cell = msh.basix_cell()
         el = [
@@ -365,8 +206,13 @@ class SteadyOldroydB:
             F, self.u, bcs=self._bcs, J=J, petsc_options_prefix=prefix
         )
         self._F_form = fem.form(F)
+        self._drag_parts(ds)
+
+    def _drag_parts(self, ds: ufl.Measure) -> None:
+        """What :meth:`drag` needs: the body's owned x-velocity DOFs, the traction form."""
+        W, msh = self.W, self.W.mesh
         fdim = msh.topology.dim - 1
-        body = facets.find(CYLINDER)
+        body = self._facets.find(CYLINDER)
         dofs = fem.locate_dofs_topological(W.sub(0).sub(0), fdim, body)
         n_owned = W.dofmap.index_map.size_local * W.dofmap.index_map_bs
         self._body_dofs = dofs[dofs < n_owned]
@@ -475,7 +321,7 @@ class SteadyOldroydB:
         return results
 
     def drag(self) -> tuple[float, float]:
-        """x-force of the fluid on the :data:`CYLINDER` facets (this mesh's part of it).
+        """x-force of the fluid on the ``CYLINDER`` facets (this mesh's part of it).
 
         Returns:
             ``(reaction, integral)``: the consistent reaction, minus the momentum
@@ -498,7 +344,8 @@ class SteadyOldroydB:
         """The current state (``v``, ``p``, ``tau``, and ``c``'s least eigenvalue) to XDMF.
 
         XDMF carries Lagrange fields of the mesh's geometry degree only (2 on the
-        curved cylinder meshes, 1 on :func:`channel_mesh`), so each field is
+        curved cylinder meshes, 1 on the straight channel's,
+        :func:`~fsi_dlm.reference.channel_meshes.channel_mesh`), so each field is
         interpolated into that degree (exact for P1 ``p`` and ``tau`` on a degree-2
         mesh): ``velocity`` (vector), ``pressure``, ``polymer_stress`` (the 3x3 tensor
         ``[[xx, xy, 0], [xy, yy, 0], [0, 0, 0]]`` that ParaView reads),

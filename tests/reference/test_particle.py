@@ -30,7 +30,8 @@ import pytest
 from mpi4py import MPI
 
 from fsi_dlm.cli import commands as cli
-from fsi_dlm.reference.particle import deformation, jeffery_omega, orbit, torque_free
+from fsi_dlm.reference.particle import jeffery_omega, orbit, torque_free
+from fsi_dlm.reference.particle_deformation import deformation
 from fsi_dlm.errors import ConfigError
 from fsi_dlm.problems.parameters import Parameters
 from fsi_dlm.problems import elongation_particle, shear_particle

@@ -22,18 +22,16 @@ import basix.ufl
 import dolfinx.fem.petsc
 import ufl
 from dolfinx import fem
-from fsi_dlm.reference.viscoelastic import (
+from fsi_dlm.reference.channel_meshes import (
     CYLINDER,
     INLET,
     OUTLET,
     SYMMETRY,
     WALL,
-    OldroydB,
-    SteadyOldroydB,
     channel_mesh,
     confined_cylinder_mesh,
-    poiseuille,
 )
+from fsi_dlm.reference.viscoelastic import OldroydB, SteadyOldroydB, poiseuille
 
 CHANNEL = OldroydB(eta_s=0.59, eta_p=0.41, U=1.0, H=1.0, R=1.0)
 CYLINDER_FLUID = OldroydB(eta_s=0.59, eta_p=0.41, U=1.0, H=2.0, R=1.0)
