@@ -28,7 +28,10 @@ __all__ = ["COMMANDS", "main"]
 COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("fsi_dlm.simulation.case", "run the DLM/FD solver for one parameter set"),
     "problems": ("fsi_dlm.problems.loader", "list the built-in problems, a line each"),
-    "study": ("fsi_dlm.studies.paper", "run a parameter study of the paper (Figs. 2-9), four sets"),
+    "study": (
+        "fsi_dlm.studies.command",
+        "run a parameter study of the paper (Figs. 2-9), four sets",
+    ),
     "reference": (
         "fsi_dlm.reference.command",
         "body-fitted reference solution (linearised steady state)",

@@ -29,7 +29,7 @@ from fsi_dlm.problems.parameters import Parameters
 from fsi_dlm.studies.elastic_disk_theory import steady_state
 from fsi_dlm.studies.particle_cases import ELLIPSE, PARTS, SIZES
 
-__all__ = ["TABLES", "analyse", "crossing", "history"]
+__all__ = ["analyse", "crossing", "history", "soft_steady"]
 
 
 def history(summary: dict[str, Any]) -> dict[str, np.ndarray]:
@@ -195,6 +195,196 @@ def _dt(case) -> float:
     return float(Parameters.from_dict(case.values).dt)  # the problem's default if not given
 
 
+def _disk(
+    disk: list, disk_dt: list, summaries: dict[str, dict], refs: dict[str, dict], z: dict
+) -> dict[str, Any]:
+    """``disk``: the stiff disk's mean rate against the body-fitted one, per mesh, and rates."""
+    ref = float(refs["disk"]["omega"])
+    t0, t1 = z["disk"][2]
+    rows = []
+    for c in disk:
+        h = history(summaries[c.id])
+        w = _window(h, "omega", t0, t1)
+        rows.append(
+            {
+                "fluid": c.info["fluid"],
+                "h": _cell(c),
+                "omega": w["mean"],
+                "omega_std": w["std"],
+                "error": w["mean"] - ref,
+                "rel_error": (w["mean"] - ref) / abs(ref),
+                **_drifts(h),
+            }
+        )
+    hs, es = [r["h"] for r in rows], [r["error"] for r in rows]
+    rates = _rates(hs, es)
+    for r, p in zip(rows, [None, *rates], strict=True):
+        r["rate"] = p
+    fit = np.polyfit(np.log(hs), np.log(np.abs(es)), 1)[0] if len(rows) > 1 else None
+    out = {
+        "reference_omega": ref,
+        "reference_mesh": refs["disk"]["mesh"],
+        "unbounded_omega": -0.5,
+        "window": [t0, t1],
+        "rows": rows,
+        "rates": rates,
+        "fitted_rate": None if fit is None else float(fit),
+    }
+    if disk_dt:
+        out["dt_extrapolation"] = _disk_dt(disk + disk_dt, summaries, ref)
+    return out
+
+
+def _ellipse(turn, summary: dict, refs: dict[str, dict]) -> dict[str, Any]:
+    """``ellipse``: the full turn's period against the body-fitted orbit and Jeffery's."""
+    h = history(summary)
+    th0 = float(h["theta"][0])
+    half, full = (
+        crossing(h["t"], h["theta"], th0 - math.pi),
+        crossing(h["t"], h["theta"], th0 - 2 * math.pi),
+    )
+    orbit = refs["orbit"]["orbit"]
+    r = ELLIPSE["aspect"]
+    jeffery = 2 * math.pi * (r + 1 / r)
+    period = full if full is not None else (2 * half if half is not None else None)
+    return {
+        "fluid": turn.values["fluid"],
+        "t_end": turn.values["t_end"],
+        "theta0": th0,
+        "t_half_turn": half,
+        "period": full,
+        "period_from_half_turn": None if half is None else 2 * half,
+        "reference_period": orbit["period"],
+        "jeffery_period": jeffery,
+        "rel_error_reference": None if period is None else period / orbit["period"] - 1,
+        "rel_error_jeffery": None if period is None else period / jeffery - 1,
+        "reference_over_jeffery": orbit["period"] / jeffery,
+        "orbit": {"phi": orbit["phi"], "omega": orbit["omega"]},
+        "D_mean": float(np.mean(h["D"])),
+        "turned": float(th0 - h["theta"][-1]),
+        **_drifts(h),
+    }
+
+
+def _aspect(cases: list, summaries: dict[str, dict], refs: dict[str, dict]) -> dict[str, Any]:
+    """``aspect``: other ellipses' periods from a quarter turn against their orbits."""
+    rows = []
+    for c in cases:
+        h = history(summaries[c.id])
+        th0, r = float(h["theta"][0]), c.info["aspect"]
+        # from along the flow to across it: a quarter of the period (the rate is even
+        # in the angle and has period pi, in the box as in unbounded shear)
+        quarter = crossing(h["t"], h["theta"], th0 - math.pi / 2)
+        ref = refs[f"orbit-a{r:g}"]["orbit"]["period"]
+        period = None if quarter is None else 4 * quarter
+        rows.append(
+            {
+                "aspect": r,
+                "fluid": c.values["fluid"],
+                "t_quarter_turn": quarter,
+                "period": period,
+                "reference_period": ref,
+                "jeffery_period": 2 * math.pi * (r + 1 / r),
+                "rel_error_reference": None if period is None else period / ref - 1,
+                **_drifts(h),
+            }
+        )
+    return {"rows": rows}
+
+
+def _ellipse_dt(cases: list, turn, summaries: dict[str, dict], T: float) -> dict[str, Any]:
+    """``dt``: the ellipse's angle at time ``T`` for several dt, differences and orders."""
+    pts = [(c.info["dt"], history(summaries[c.id])) for c in [*cases, turn]]
+    rows = sorted(
+        ({"dt": dt, "theta": float(np.interp(T, h["t"], h["theta"]))} for dt, h in pts),
+        key=lambda row: -row["dt"],
+    )
+    diffs = [a["theta"] - b["theta"] for a, b in itertools.pairwise(rows)]
+    orders = _rates([r["dt"] for r in rows[:-1]], diffs)
+    for r, d, p in zip(rows, [None, *diffs], [None, None, *orders], strict=False):
+        r["difference"], r["order"] = d, p
+    for r in rows:  # against the smallest step (no order assumed)
+        r["minus_smallest"] = r["theta"] - rows[-1]["theta"]
+    return {
+        "time": T,
+        "fluid": turn.values["fluid"],
+        "rows": rows,
+        "orders": orders,
+        "turned_at_time": abs(rows[-1]["theta"] - float(pts[0][1]["theta"][0])),
+    }
+
+
+def _soft(cases: list, summaries: dict[str, dict]) -> dict[str, Any]:
+    """``soft``: steady D / Ca and angle of the soft disks, beside the exact unbounded theory."""
+    rows = []
+    for c in cases:
+        ca = c.info["Ca"]
+        h, steady = soft_steady(history(summaries[c.id]), ca, c.values["t_end"])
+        row = {
+            "Ca": ca,
+            "box": c.info["box"],
+            "fluid": c.info["fluid"],
+            "h": _cell(c),
+            **steady,
+            **_drifts(h),
+        }
+        # the unbounded exact theory (fsi_dlm.studies.elastic_disk_theory) of the particle
+        # the run models: fluid viscosity inside (lam = 1) unless the SV sets remove it
+        # (lam = 0)
+        lam = 0.0 if Parameters.from_dict(c.values).fluid_stress else 1.0
+        exact = steady_state(ca, lam)
+        row.update(
+            lam=lam,
+            D_over_Ca_theory=exact.D_over_Ca,
+            theta_theory=exact.theta_deg,
+            omega_theory=exact.omega,
+        )
+        row["done_when"] = {
+            "D_over_Ca_within_5pc": abs(row["D_over_Ca"] - 1) <= 0.05,
+            "theta_within_3deg": abs(row["theta_deg"] - 45) <= 3,
+        }
+        rows.append(row)
+    return {"rows": rows, "small_deformation": {"D_over_Ca": 1.0, "theta_deg": 45.0}}
+
+
+def _elongation(cases: list, summaries: dict[str, dict], refs: dict[str, dict]) -> dict[str, Any]:
+    """``elongation``: steady D against the body-fitted linearised deformation, per box."""
+    rows = []
+    for c in cases:
+        h, s = history(summaries[c.id]), summaries[c.id]
+        ref = refs[f"elong-box{c.info['box']}"]
+        ca = 1.0 / (Parameters.from_dict(c.values).E / 3.0)
+        D, D_ref = float(h["D"][-1]), float(ref["particles"][0]["D"][0])
+        rows.append(
+            {
+                "box": c.info["box"],
+                "fluid": c.values["fluid"],
+                "h": _cell(c),
+                "Ca_e": ca,
+                "t": float(h["t"][-1]),
+                "stopped": s.get("reason"),
+                "D": D,
+                "D_reference": D_ref,
+                "D_over_2Ca": D / (2 * ca),
+                "D_over_2Ca_reference": ref["D_over_2Ca"],
+                "rel_diff": D / D_ref - 1,
+                "reference_mesh": ref["mesh"],
+                **_drifts(h),
+            }
+        )
+    ref_rows = [
+        {
+            "box": int(k.removeprefix("elong-box")),
+            "D": r["particles"][0]["D"][0],
+            "D_over_2Ca": r["D_over_2Ca"],
+            "mesh": r["mesh"],
+        }
+        for k, r in refs.items()
+        if k.startswith("elong-box")
+    ]
+    return {"rows": rows, "references": sorted(ref_rows, key=lambda r: r["box"])}
+
+
 def analyse(
     cases: list, summaries: dict[str, dict], refs: dict[str, dict], quick: bool
 ) -> dict[str, Any]:
@@ -207,262 +397,18 @@ def analyse(
     by = {g: [c for c in cases if c.group == g] for g in {*PARTS, "disk-dt"}}
     rec: dict[str, Any] = {"study": "particle", "quick": bool(quick)}
     if by["disk"]:
-        ref = float(refs["disk"]["omega"])
-        t0, t1 = z["disk"][2]
-        rows = []
-        for c in by["disk"]:
-            h = history(summaries[c.id])
-            w = _window(h, "omega", t0, t1)
-            rows.append(
-                {
-                    "fluid": c.info["fluid"],
-                    "h": _cell(c),
-                    "omega": w["mean"],
-                    "omega_std": w["std"],
-                    "error": w["mean"] - ref,
-                    "rel_error": (w["mean"] - ref) / abs(ref),
-                    **_drifts(h),
-                }
-            )
-        hs, es = [r["h"] for r in rows], [r["error"] for r in rows]
-        rates = _rates(hs, es)
-        for r, p in zip(rows, [None, *rates], strict=True):
-            r["rate"] = p
-        fit = np.polyfit(np.log(hs), np.log(np.abs(es)), 1)[0] if len(rows) > 1 else None
-        rec["disk"] = {
-            "reference_omega": ref,
-            "reference_mesh": refs["disk"]["mesh"],
-            "unbounded_omega": -0.5,
-            "window": [t0, t1],
-            "rows": rows,
-            "rates": rates,
-            "fitted_rate": None if fit is None else float(fit),
-        }
-        if by["disk-dt"]:
-            rec["disk"]["dt_extrapolation"] = _disk_dt(by["disk"] + by["disk-dt"], summaries, ref)
+        rec["disk"] = _disk(by["disk"], by["disk-dt"], summaries, refs, z)
     turn = next((c for c in cases if c.group == "ellipse"), None)
     if turn is not None and by["ellipse"] and "orbit" in refs:
-        h = history(summaries[turn.id])
-        th0 = float(h["theta"][0])
-        half, full = (
-            crossing(h["t"], h["theta"], th0 - math.pi),
-            crossing(h["t"], h["theta"], th0 - 2 * math.pi),
-        )
-        orbit = refs["orbit"]["orbit"]
-        r = ELLIPSE["aspect"]
-        jeffery = 2 * math.pi * (r + 1 / r)
-        period = full if full is not None else (2 * half if half is not None else None)
-        rec["ellipse"] = {
-            "fluid": turn.values["fluid"],
-            "t_end": turn.values["t_end"],
-            "theta0": th0,
-            "t_half_turn": half,
-            "period": full,
-            "period_from_half_turn": None if half is None else 2 * half,
-            "reference_period": orbit["period"],
-            "jeffery_period": jeffery,
-            "rel_error_reference": None if period is None else period / orbit["period"] - 1,
-            "rel_error_jeffery": None if period is None else period / jeffery - 1,
-            "reference_over_jeffery": orbit["period"] / jeffery,
-            "orbit": {"phi": orbit["phi"], "omega": orbit["omega"]},
-            "D_mean": float(np.mean(h["D"])),
-            "turned": float(th0 - h["theta"][-1]),
-            **_drifts(h),
-        }
+        rec["ellipse"] = _ellipse(turn, summaries[turn.id], refs)
     if by["aspect"]:
-        rows = []
-        for c in by["aspect"]:
-            h = history(summaries[c.id])
-            th0, r = float(h["theta"][0]), c.info["aspect"]
-            # from along the flow to across it: a quarter of the period (the rate is even
-            # in the angle and has period pi, in the box as in unbounded shear)
-            quarter = crossing(h["t"], h["theta"], th0 - math.pi / 2)
-            ref = refs[f"orbit-a{r:g}"]["orbit"]["period"]
-            period = None if quarter is None else 4 * quarter
-            rows.append(
-                {
-                    "aspect": r,
-                    "fluid": c.values["fluid"],
-                    "t_quarter_turn": quarter,
-                    "period": period,
-                    "reference_period": ref,
-                    "jeffery_period": 2 * math.pi * (r + 1 / r),
-                    "rel_error_reference": None if period is None else period / ref - 1,
-                    **_drifts(h),
-                }
-            )
-        rec["aspect"] = {"rows": rows}
+        rec["aspect"] = _aspect(by["aspect"], summaries, refs)
     if by["dt"]:
-        T = z["dt"][1]
-        pts = [(c.info["dt"], history(summaries[c.id])) for c in [*by["dt"], turn]]
-        rows = sorted(
-            ({"dt": dt, "theta": float(np.interp(T, h["t"], h["theta"]))} for dt, h in pts),
-            key=lambda row: -row["dt"],
-        )
-        diffs = [a["theta"] - b["theta"] for a, b in itertools.pairwise(rows)]
-        orders = _rates([r["dt"] for r in rows[:-1]], diffs)
-        for r, d, p in zip(rows, [None, *diffs], [None, None, *orders], strict=False):
-            r["difference"], r["order"] = d, p
-        for r in rows:  # against the smallest step (no order assumed)
-            r["minus_smallest"] = r["theta"] - rows[-1]["theta"]
-        rec["dt"] = {
-            "time": T,
-            "fluid": turn.values["fluid"],
-            "rows": rows,
-            "orders": orders,
-            "turned_at_time": abs(rows[-1]["theta"] - float(pts[0][1]["theta"][0])),
-        }
+        rec["dt"] = _ellipse_dt(by["dt"], turn, summaries, z["dt"][1])
     if by["dt-soft"]:
         rec["dt_soft"] = _dt_soft(by["dt-soft"], summaries, z["dt_soft"][2])
     if by["soft"]:
-        rows = []
-        for c in by["soft"]:
-            ca = c.info["Ca"]
-            h, steady = soft_steady(history(summaries[c.id]), ca, c.values["t_end"])
-            row = {
-                "Ca": ca,
-                "box": c.info["box"],
-                "fluid": c.info["fluid"],
-                "h": _cell(c),
-                **steady,
-                **_drifts(h),
-            }
-            # the unbounded exact theory (fsi_dlm.studies.elastic_disk_theory) of the particle the run
-            # models: fluid viscosity inside (lam = 1) unless the SV sets remove it (lam = 0)
-            lam = 0.0 if Parameters.from_dict(c.values).fluid_stress else 1.0
-            exact = steady_state(ca, lam)
-            row.update(
-                lam=lam,
-                D_over_Ca_theory=exact.D_over_Ca,
-                theta_theory=exact.theta_deg,
-                omega_theory=exact.omega,
-            )
-            row["done_when"] = {
-                "D_over_Ca_within_5pc": abs(row["D_over_Ca"] - 1) <= 0.05,
-                "theta_within_3deg": abs(row["theta_deg"] - 45) <= 3,
-            }
-            rows.append(row)
-        rec["soft"] = {"rows": rows, "small_deformation": {"D_over_Ca": 1.0, "theta_deg": 45.0}}
+        rec["soft"] = _soft(by["soft"], summaries)
     if by["elongation"]:
-        rows = []
-        for c in by["elongation"]:
-            h, s = history(summaries[c.id]), summaries[c.id]
-            ref = refs[f"elong-box{c.info['box']}"]
-            ca = 1.0 / (Parameters.from_dict(c.values).E / 3.0)
-            D, D_ref = float(h["D"][-1]), float(ref["particles"][0]["D"][0])
-            rows.append(
-                {
-                    "box": c.info["box"],
-                    "fluid": c.values["fluid"],
-                    "h": _cell(c),
-                    "Ca_e": ca,
-                    "t": float(h["t"][-1]),
-                    "stopped": s.get("reason"),
-                    "D": D,
-                    "D_reference": D_ref,
-                    "D_over_2Ca": D / (2 * ca),
-                    "D_over_2Ca_reference": ref["D_over_2Ca"],
-                    "rel_diff": D / D_ref - 1,
-                    "reference_mesh": ref["mesh"],
-                    **_drifts(h),
-                }
-            )
-        ref_rows = [
-            {
-                "box": int(k.removeprefix("elong-box")),
-                "D": r["particles"][0]["D"][0],
-                "D_over_2Ca": r["D_over_2Ca"],
-                "mesh": r["mesh"],
-            }
-            for k, r in refs.items()
-            if k.startswith("elong-box")
-        ]
-        rec["elongation"] = {"rows": rows, "references": sorted(ref_rows, key=lambda r: r["box"])}
+        rec["elongation"] = _elongation(by["elongation"], summaries, refs)
     return rec
-
-
-TABLES = {
-    "disk": (
-        "rows",
-        [
-            "fluid",
-            "h",
-            "omega",
-            "omega_std",
-            "error",
-            "rel_error",
-            "rate",
-            "area_change",
-            "centroid_drift",
-        ],
-    ),
-    "dt": ("rows", ["dt", "theta", "difference", "order", "minus_smallest"]),
-    "dt_soft": (
-        "rows",
-        [
-            "dt",
-            "D",
-            "D_over_Ca",
-            "D_difference",
-            "D_order",
-            "D_error",
-            "theta",
-            "theta_difference",
-            "theta_order",
-            "theta_error",
-        ],
-    ),
-    "soft": (
-        "rows",
-        [
-            "Ca",
-            "box",
-            "fluid",
-            "h",
-            "D_over_Ca",
-            "D_over_Ca_min",
-            "D_over_Ca_max",
-            "D_over_Ca_last",
-            "theta_deg",
-            "theta_deg_min",
-            "theta_deg_max",
-            "theta_deg_last",
-            "omega",
-            "D_over_Ca_theory",
-            "theta_theory",
-            "omega_theory",
-            "area_change",
-            "centroid_drift",
-        ],
-    ),
-    "aspect": (
-        "rows",
-        [
-            "aspect",
-            "fluid",
-            "t_quarter_turn",
-            "period",
-            "reference_period",
-            "jeffery_period",
-            "rel_error_reference",
-            "area_change",
-            "centroid_drift",
-        ],
-    ),
-    "elongation": (
-        "rows",
-        [
-            "box",
-            "fluid",
-            "h",
-            "Ca_e",
-            "t",
-            "D",
-            "D_reference",
-            "D_over_2Ca",
-            "D_over_2Ca_reference",
-            "rel_diff",
-            "area_change",
-        ],
-    ),
-}

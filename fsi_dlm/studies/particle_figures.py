@@ -264,7 +264,7 @@ def _soft(rec: dict, cases: list, outdir: Path) -> bytes:
 
 def _grid_velocity(path: Path, window: tuple[float, float, float, float]):
     """The vertex velocity of a structured fluid mesh as arrays on its grid, cut to ``window``."""
-    from fsi_dlm.io.fields import read_h5_fields
+    from fsi_dlm.io.readback import read_h5_fields
 
     f = read_h5_fields(path, ["velocity"])
     x, y = f["geometry"][:, 0], f["geometry"][:, 1]
@@ -292,7 +292,7 @@ def _series(path: Path) -> tuple[np.ndarray, np.ndarray, list[tuple[float, np.nd
 def _snapshot(rec: dict, cases: list, outdir: Path) -> bytes | None:
     import matplotlib.tri as mtri
 
-    from fsi_dlm.io.fields import _outline
+    from fsi_dlm.io.picture import _outline
 
     plt = _plt()
     case = next((c for c in cases if c.group == "soft" and c.save_every), None)

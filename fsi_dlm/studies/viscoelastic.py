@@ -49,8 +49,8 @@ from fsi_dlm.errors import ConfigError
 from fsi_dlm.io.files import atomic_write_bytes, csv_bytes, read_json
 from fsi_dlm.problems.parameters import Parameters
 from fsi_dlm.simulation.case import run_case
-from fsi_dlm.studies.particle import _plain, _reference, run_study_command
 from fsi_dlm.studies.particle_analysis import history, soft_steady
+from fsi_dlm.studies.runner import as_json, body_fitted_reference, run_study_command
 
 __all__ = ["PARTS", "SIZES", "Case", "main", "plan", "run_viscoelastic_study"]
 
@@ -142,7 +142,7 @@ def _run_or_load(case: Case, folder: Path, comm: MPI.Comm) -> dict[str, Any]:
     """The case's summary: read back when it holds these parameters, else run."""
     params = Parameters.from_dict(case.values, source=f"viscoelastic study case {case.id}")
     summary = read_json(folder / "summary.json", comm)
-    if summary is not None and summary.get("parameters") == _plain(params.to_dict()):
+    if summary is not None and summary.get("parameters") == as_json(params.to_dict()):
         return summary
     return run_case(params, folder, comm, checkpoint_every=0, write_fields=False)
 
@@ -229,7 +229,9 @@ def run_viscoelastic_study(
         rows.append(_row(case, _run_or_load(case, outdir / "cases" / case.id, comm)))
     record: dict[str, Any] = {"quick": quick, "mpi_size": comm.size, "cases": rows}
     if ref_args:
-        ref = _reference("cylinder", ref_args, outdir / "references" / "cylinder", comm, quiet)
+        ref = body_fitted_reference(
+            "cylinder", ref_args, outdir / "references" / "cylinder", comm, quiet
+        )
         K_ref = {round(c["Wi"], 12): c["K"] for c in ref["continuation"]}
         record["reference"] = {"args": ref_args, "K": [[w, k] for w, k in K_ref.items()]}
         record["cylinder"] = [

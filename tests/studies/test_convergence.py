@@ -3,7 +3,7 @@
 # This file is part of fsi_dlm
 #
 # SPDX-License-Identifier:    MIT
-"""The ``convergence`` command (fsi_dlm.studies.convergence): DLM/FD against the body-fitted solution.
+"""The ``convergence`` command (fsi_dlm.studies.convergence): DLM/FD against body-fitted.
 
 The small study runs three pairs at the paper's mesh ratio (solid cells twice
 the fluid cells), F(30x30)/S(3x15), F(60x60)/S(6x30), F(90x90)/S(9x45), steady
@@ -37,14 +37,10 @@ from mpi4py import MPI
 from fsi_dlm.cli import commands as cli
 from fsi_dlm.errors import ConfigError
 from fsi_dlm.problems.parameters import Parameters
-from fsi_dlm.studies.convergence import (
-    CSV_COLUMNS,
-    convergence_rates,
-    load_reference,
-    markdown_table,
-    parse_pairs,
-    profile_errors,
-)
+from fsi_dlm.studies.convergence import parse_pairs
+from fsi_dlm.studies.convergence_errors import convergence_rates, profile_errors
+from fsi_dlm.studies.convergence_outputs import CSV_COLUMNS, markdown_table
+from fsi_dlm.studies.convergence_reference import load_reference
 
 MESHES = "30x30/3x15,60x60/6x30,90x90/9x45"
 

@@ -3,7 +3,7 @@
 # This file is part of fsi_dlm
 #
 # SPDX-License-Identifier:    MIT
-"""The exact 2D theory of a neo-Hookean disk in unbounded shear (fsi_dlm.studies.elastic_disk_theory).
+"""The exact 2D neo-Hookean disk in unbounded shear (fsi_dlm.studies.elastic_disk_theory).
 
 Pure numpy, the same on every rank (serial and ``mpirun -n 2`` alike). The independent
 references: the small-deformation limit of docs/particles.md (traction ``4 eta E . n`` on a

@@ -34,7 +34,9 @@ from fsi_dlm.cli import commands as cli
 from fsi_dlm.spec.problem import SETS
 from fsi_dlm.errors import ConfigError
 from fsi_dlm.reference.base_profile import bodyfitted_base
-from fsi_dlm.studies.paper import STUDIES, TOO_DENSE, run_study, study_cases
+from fsi_dlm.studies.paper import run_study
+from fsi_dlm.studies.paper_cases import STUDIES, study_cases
+from fsi_dlm.studies.paper_record import TOO_DENSE
 
 COMM = MPI.COMM_WORLD
 REF_TOP = bodyfitted_base()["du"][-1]

@@ -29,8 +29,7 @@ import pytest
 
 from fsi_dlm.cli import commands as cli
 from fsi_dlm.studies.elastic_disk_theory import steady_state
-from fsi_dlm.studies.particle_cases import PARTS
-from fsi_dlm.studies.particle import plan
+from fsi_dlm.studies.particle_cases import PARTS, plan
 
 COMM = MPI.COMM_WORLD
 PARTS_RUN = "disk,disk-dt,elongation,soft,dt,ellipse,dt-soft"

@@ -63,7 +63,7 @@ def test_quick_suspension_study(tempdir):
 def test_dilute_intrinsic_viscosity_of_elastic_disks():
     """The dilute theory: 2 in the rigid limit (the 2D Einstein coefficient), falling with Ca
     (the disk stretches and tilts towards the flow, so it resists the shear less)."""
-    from fsi_dlm.studies.suspension import dilute_intrinsic_viscosity
+    from fsi_dlm.studies.suspension_analysis import dilute_intrinsic_viscosity
 
     assert dilute_intrinsic_viscosity(1e-6) == pytest.approx(2.0, rel=1e-8)
     assert dilute_intrinsic_viscosity(1e-6, lam=0.0) == pytest.approx(2.0, rel=1e-8)
@@ -76,18 +76,18 @@ def test_cases_from_before_new_parameters_are_read_back():
     ``sliding_pairing``, ``drift``) is the same case when the new one is at its default, and
     another case when it is not (or when the stored one names a parameter unknown now)."""
     from fsi_dlm.problems.parameters import Parameters
-    from fsi_dlm.studies.particle import _plain, _same_parameters
+    from fsi_dlm.studies.runner import as_json, same_parameters
 
     def values(**kw):
         p = Parameters(problem="shear-frame", particles=16, area_fraction=0.2, **kw)
-        return _plain(p.validate().to_dict())
+        return as_json(p.validate().to_dict())
 
     expected = values()
     old = {k: v for k, v in expected.items() if k not in ("sliding_pairing", "drift")}
-    assert _same_parameters(old, expected, "shear-frame")
-    assert _same_parameters(expected, expected, "shear-frame")
-    assert not _same_parameters(old, values(drift=0.5), "shear-frame")
-    assert not _same_parameters(old, values(sliding_pairing="nodal"), "shear-frame")
-    assert not _same_parameters({**expected, "gone": 1}, expected, "shear-frame")
-    assert not _same_parameters({**old, "seed": 3}, expected, "shear-frame")
-    assert not _same_parameters(None, expected, "shear-frame")
+    assert same_parameters(old, expected, "shear-frame")
+    assert same_parameters(expected, expected, "shear-frame")
+    assert not same_parameters(old, values(drift=0.5), "shear-frame")
+    assert not same_parameters(old, values(sliding_pairing="nodal"), "shear-frame")
+    assert not same_parameters({**expected, "gone": 1}, expected, "shear-frame")
+    assert not same_parameters({**old, "seed": 3}, expected, "shear-frame")
+    assert not same_parameters(None, expected, "shear-frame")
