@@ -122,43 +122,11 @@ def reference(p, h: float | None, outdir: Path, comm: MPI.Comm = MPI.COMM_WORLD)
         solver.W.dofmap.index_map.size_global * solver.W.dofmap.index_map_bs,
         comm.size,
     )
-    steps, failure = [], None
-    for wi in continuation_path(p.wi):
-        try:
-            solver.continuation([wi])
-        except RuntimeError:
-            failure = wi
-            break
-        K, K_integral = solver.drag_coefficient(half=True)
-        steps.append(
-            {
-                "Wi": wi,
-                "K": K,
-                "K_integral": K_integral,
-                "newton_iterations": solver.iterations[-1][1],
-            }
-        )
-        logger.info("Wi = %g: K = %.6f (integral %.6f)", wi, K, K_integral)
+    steps, failure = _continuation(solver, p.wi)
     W = solver.W
     converged = failure is None
     last = steps[-1] if steps else {"Wi": None, "K": None, "K_integral": None}
-    extra = {
-        "converged": converged,
-        "Wi": last["Wi"],
-        "beta": p.beta,
-        "drag_K": last["K"] if converged else None,
-        "drag_K_integral": last["K_integral"] if converged else None,
-        "drag": "K = F_x / (eta U), twice the half channel's reaction (drag_K_integral: the "
-        "boundary integral of sigma n)",
-        "continuation": steps,
-        "newton_failed_at": failure,
-        # the SNES residual norms of the last solve: the failed attempt where Newton failed
-        "residual_history": solver.residuals,
-        "failed_attempts": solver.failures,
-        "conformation": solver.monitor.as_dict(),
-        "fields": FIELDS,
-        "fields_Wi": solver.Wi,
-    }
+    extra = _summary_extra(p, solver, steps, failure)
     result = {
         "solids": [],
         "mesh": {
@@ -186,22 +154,77 @@ def reference(p, h: float | None, outdir: Path, comm: MPI.Comm = MPI.COMM_WORLD)
     _write_state(solver, Path(outdir), comm)
     if not converged:
         if comm.rank == 0:
-            tried = solver.failures[-1] if solver.failures else {"Wi": failure, "residuals": []}
-            logger.error(
-                "Newton did not converge at Wi = %g (continuation step below 1e-3; the last "
-                "attempt, at Wi = %.6g, %s, residual norms %s); last converged Wi = %s; the "
-                "fields of Wi = %s in %s; results so far in %s",
-                failure,
-                tried["Wi"],
-                tried.get("reason", ""),
-                ", ".join(f"{r:.3e}" for r in tried["residuals"][-HISTORY:]),
-                last["Wi"],
-                solver.Wi,
-                Path(outdir) / FIELDS,
-                Path(outdir) / "summary.json",
-            )
+            _log_failure(solver, failure, last, Path(outdir))
         return 3
     logger.info(
         "K = %.6f at Wi = %g; results in %s", last["K"], p.wi, Path(outdir) / "summary.json"
     )
     return 0
+
+
+def _continuation(solver, wi_end: float) -> tuple[list[dict], float | None]:
+    """The continuation to ``wi_end`` (:func:`continuation_path`), the drag at each Wi reached.
+
+    Returns:
+        The steps reached (``Wi``, ``K``, ``K_integral``, ``newton_iterations``) and
+        the Wi where Newton failed (None if it reached ``wi_end``).
+    """
+    steps, failure = [], None
+    for wi in continuation_path(wi_end):
+        try:
+            solver.continuation([wi])
+        except RuntimeError:
+            failure = wi
+            break
+        K, K_integral = solver.drag_coefficient(half=True)
+        steps.append(
+            {
+                "Wi": wi,
+                "K": K,
+                "K_integral": K_integral,
+                "newton_iterations": solver.iterations[-1][1],
+            }
+        )
+        logger.info("Wi = %g: K = %.6f (integral %.6f)", wi, K, K_integral)
+    return steps, failure
+
+
+def _summary_extra(p, solver, steps: list[dict], failure: float | None) -> dict:
+    """The summary's own keys: the drag, the continuation, Newton's failures, the conformation."""
+    converged = failure is None
+    last = steps[-1] if steps else {"Wi": None, "K": None, "K_integral": None}
+    return {
+        "converged": converged,
+        "Wi": last["Wi"],
+        "beta": p.beta,
+        "drag_K": last["K"] if converged else None,
+        "drag_K_integral": last["K_integral"] if converged else None,
+        "drag": "K = F_x / (eta U), twice the half channel's reaction (drag_K_integral: the "
+        "boundary integral of sigma n)",
+        "continuation": steps,
+        "newton_failed_at": failure,
+        # the SNES residual norms of the last solve: the failed attempt where Newton failed
+        "residual_history": solver.residuals,
+        "failed_attempts": solver.failures,
+        "conformation": solver.monitor.as_dict(),
+        "fields": FIELDS,
+        "fields_Wi": solver.Wi,
+    }
+
+
+def _log_failure(solver, failure: float, last: dict, outdir: Path) -> None:
+    """The error line of a continuation that stopped at ``failure`` (rank 0)."""
+    tried = solver.failures[-1] if solver.failures else {"Wi": failure, "residuals": []}
+    logger.error(
+        "Newton did not converge at Wi = %g (continuation step below 1e-3; the last "
+        "attempt, at Wi = %.6g, %s, residual norms %s); last converged Wi = %s; the "
+        "fields of Wi = %s in %s; results so far in %s",
+        failure,
+        tried["Wi"],
+        tried.get("reason", ""),
+        ", ".join(f"{r:.3e}" for r in tried["residuals"][-HISTORY:]),
+        last["Wi"],
+        solver.Wi,
+        outdir / FIELDS,
+        outdir / "summary.json",
+    )

@@ -74,7 +74,6 @@ __all__ = [
     "add_problem_options",
     "main_problem",
     "particle_reference",
-    "write_results",
 ]
 
 logger = logging.getLogger(__name__)
@@ -87,9 +86,6 @@ DEFORMATION_PROBLEMS = ("elongation-particle",)
 #: Built-in problems with a body-fitted reference of their own:
 #: ``reference(p, h, outdir, comm) -> exit code``.
 OWN_REFERENCES = {"confined-cylinder": cylinder.reference}
-
-
-# -- results folder -------------------------------------------------------------------------
 
 
 # -- free particles -------------------------------------------------------------------------
@@ -142,41 +138,11 @@ def particle_reference(
         res = bp.torque_free(setup, h, comm, h_solid, t, keep=True)
         shape, solids = bp.moments(res["mesh_data"].solids[0][0]), []
         shape["theta"] = _wrap(s.shape.angle)  # the rigid shape's own; D is the polygon's
-    entry = {
-        "name": s.name,
-        "t": [0.0],
-        "centroid": [shape["centroid"]],
-        "area": [shape["area"]],
-        "theta": [shape["theta"]],
-        "D": [shape["D"]],
-        "omega": [res["omega"]],
-    }
-    extra = {
-        "omega": res["omega"],
-        "torque_coefficients": res["torque_coefficients"],
-        "force": {"x": res["force"][0], "y": res["force"][1]},
-        "force_coefficients": res["force_coefficients"],
-        "particles": [entry],
-    }
+    extra = _rotation_extra(res, shape, s.name)
     if deform:
-        ca = module.capillary(params) if hasattr(module, "capillary") else None
-        imbalance = res["imbalance"]
-        extra.update(
-            capillary=ca,
-            D_over_2Ca=shape["D"] / (2 * ca) if ca else None,
-            D_reference=res["reference"]["D"],
-            imbalance={"x": imbalance[0], "y": imbalance[1], "torque": imbalance[2]},
-            max_displacement=solids[0].max_displacement,
-        )
+        extra.update(_deformation_extra(module, params, res, shape, solids[0]))
     if orbit_n is not None:
-        orb = bp.orbit(setup, orbit_n, h, comm, h_solid, t)
-        jeffery = getattr(module, "jeffery_period", None)
-        orb["jeffery_period"] = jeffery(params) if jeffery is not None else None
-        gamma = getattr(params, "shear_rate", None)
-        if gamma is not None:
-            w = bp.jeffery_omega(orb["phi"], s.shape.a, s.shape.b, gamma)
-            orb["jeffery_omega"] = [float(v) for v in w]
-        extra["orbit"] = orb
+        extra["orbit"] = _orbit(module, params, setup, orbit_n, (h, h_solid), comm, t)
     times = t.as_dict()
     result = {
         "solids": solids,
@@ -193,6 +159,69 @@ def particle_reference(
         kind=KIND_DEFORMATION if deform else KIND_PARTICLE,
         extra=extra,
     )
+
+
+def _rotation_extra(res: dict[str, Any], shape: dict[str, Any], name: str) -> dict[str, Any]:
+    """The summary's keys of the torque-free rotation, and ``particles`` (one, at ``t = 0``)."""
+    entry = {
+        "name": name,
+        "t": [0.0],
+        "centroid": [shape["centroid"]],
+        "area": [shape["area"]],
+        "theta": [shape["theta"]],
+        "D": [shape["D"]],
+        "omega": [res["omega"]],
+    }
+    return {
+        "omega": res["omega"],
+        "torque_coefficients": res["torque_coefficients"],
+        "force": {"x": res["force"][0], "y": res["force"][1]},
+        "force_coefficients": res["force_coefficients"],
+        "particles": [entry],
+    }
+
+
+def _deformation_extra(
+    module: Any, params: Any, res: dict[str, Any], shape: dict[str, Any], solid
+) -> dict[str, Any]:
+    """The summary's keys of the static deformation: ``D / (2 Ca)``, the imbalance ..."""
+    ca = module.capillary(params) if hasattr(module, "capillary") else None
+    imbalance = res["imbalance"]
+    return {
+        "capillary": ca,
+        "D_over_2Ca": shape["D"] / (2 * ca) if ca else None,
+        "D_reference": res["reference"]["D"],
+        "imbalance": {"x": imbalance[0], "y": imbalance[1], "torque": imbalance[2]},
+        "max_displacement": solid.max_displacement,
+    }
+
+
+def _orbit(
+    module: Any,
+    params: Any,
+    setup: Any,
+    n: int,
+    sizes: tuple[float, float],
+    comm: MPI.Comm,
+    t: Timings,
+) -> dict[str, Any]:
+    """The orbit at ``n`` angles (:func:`fsi_dlm.reference.particle.orbit`) and Jeffery's.
+
+    ``sizes`` is ``(h, h_solid)``; ``jeffery_period`` is the problem module's (or
+    None), ``jeffery_omega`` the unbounded rate at the shear rate ``params.shear_rate``.
+    """
+    from fsi_dlm.reference import particle as bp
+
+    h, h_solid = sizes
+    s = bp.particle(setup)
+    orb = bp.orbit(setup, n, h, comm, h_solid, t)
+    jeffery = getattr(module, "jeffery_period", None)
+    orb["jeffery_period"] = jeffery(params) if jeffery is not None else None
+    gamma = getattr(params, "shear_rate", None)
+    if gamma is not None:
+        w = bp.jeffery_omega(orb["phi"], s.shape.a, s.shape.b, gamma)
+        orb["jeffery_omega"] = [float(v) for v in w]
+    return orb
 
 
 # -- the command ----------------------------------------------------------------------------
@@ -280,31 +309,8 @@ def main_problem(args: argparse.Namespace, legacy: list[str]) -> int:
         legacy: The options of the channel reference without ``--problem``
             that were given (refused here).
     """
-    from fsi_dlm import problems
-    from fsi_dlm.problems.parameters import Parameters
-
     comm = MPI.COMM_WORLD
-    words = list(args.problem or [])
-    if not words or words[0].startswith("-"):
-        raise ConfigError("--problem: needs a problem name or a .py file")
-    if legacy:
-        raise ConfigError(
-            f"{legacy[0]}: is an option of the channel reference without --problem; give "
-            "the problem's own options after --problem NAME"
-        )
-    module = problems.load(words[0])
-    parser = _Parser(prog=f"fsi_dlm reference --problem {words[0]}", allow_abbrev=False)
-    add_problem_options(parser, module)
-    ns = parser.parse_args(words[1:])
-    quiet = getattr(ns, "quiet", args.quiet)
-    logging.basicConfig(
-        level=(logging.WARNING if quiet else logging.INFO) if comm.rank == 0 else logging.ERROR,
-        format="%(asctime)s fsi_dlm: %(message)s",
-        datefmt="%H:%M:%S",
-        force=True,
-    )
-    values = {q.name: getattr(ns, q.name) for q in module.PARAMETERS if hasattr(ns, q.name)}
-    params = Parameters(problem=words[0], **values).validate("command line")
+    module, params, ns = _parse(args, legacy, comm)
     h_text = getattr(ns, "h", getattr(args, "h", None))
     h = None if h_text is None else _positive(h_text, "h")
     h_solid = _positive(ns.h_solid, "h-solid") if hasattr(ns, "h_solid") else None
@@ -335,22 +341,76 @@ def main_problem(args: argparse.Namespace, legacy: list[str]) -> int:
         summary = particle_reference(
             module, params, setup, h, h_solid, outdir, comm, orbit_n, timings
         )
-        logger.info(
-            "omega* = %.8g (T0 %.6g, T1 %.6g), force (%.3g, %.3g)%s; results in %s",
-            summary["omega"],
-            *summary["torque_coefficients"],
-            summary["force"]["x"],
-            summary["force"]["y"],
-            f", D/(2 Ca) = {summary['D_over_2Ca']:.6g}" if "D_over_2Ca" in summary else "",
-            outdir / "summary.json",
-        )
-        if "orbit" in summary:
-            o = summary["orbit"]
-            logger.info("orbit period %.8g (Jeffery %s)", o["period"], o["jeffery_period"])
+        _log_particle(summary, outdir)
         return 0
     if orbit_n is not None:
         raise ConfigError("--orbit: for a free particle only; this problem's solids are pinned")
     logger.info("body-fitted reference of %s: h = %g, %d process(es)", module.NAME, h, comm.size)
+    _pinned_reference(module, params, setup, (h, h_solid), outdir, comm, timings)
+    return 0
+
+
+def _parse(args: argparse.Namespace, legacy: list[str], comm: MPI.Comm) -> tuple:
+    """The problem module, its validated values and the parsed words after ``--problem NAME``.
+
+    Also sets up the log (warnings only with ``--quiet``; errors only off rank 0).
+    """
+    from fsi_dlm import problems
+    from fsi_dlm.problems.parameters import Parameters
+
+    words = list(args.problem or [])
+    if not words or words[0].startswith("-"):
+        raise ConfigError("--problem: needs a problem name or a .py file")
+    if legacy:
+        raise ConfigError(
+            f"{legacy[0]}: is an option of the channel reference without --problem; give "
+            "the problem's own options after --problem NAME"
+        )
+    module = problems.load(words[0])
+    parser = _Parser(prog=f"fsi_dlm reference --problem {words[0]}", allow_abbrev=False)
+    add_problem_options(parser, module)
+    ns = parser.parse_args(words[1:])
+    quiet = getattr(ns, "quiet", args.quiet)
+    logging.basicConfig(
+        level=(logging.WARNING if quiet else logging.INFO) if comm.rank == 0 else logging.ERROR,
+        format="%(asctime)s fsi_dlm: %(message)s",
+        datefmt="%H:%M:%S",
+        force=True,
+    )
+    values = {q.name: getattr(ns, q.name) for q in module.PARAMETERS if hasattr(ns, q.name)}
+    params = Parameters(problem=words[0], **values).validate("command line")
+    return module, params, ns
+
+
+def _log_particle(summary: dict[str, Any], outdir: Path) -> None:
+    """The log lines of a free-particle reference."""
+    logger.info(
+        "omega* = %.8g (T0 %.6g, T1 %.6g), force (%.3g, %.3g)%s; results in %s",
+        summary["omega"],
+        *summary["torque_coefficients"],
+        summary["force"]["x"],
+        summary["force"]["y"],
+        f", D/(2 Ca) = {summary['D_over_2Ca']:.6g}" if "D_over_2Ca" in summary else "",
+        outdir / "summary.json",
+    )
+    if "orbit" in summary:
+        o = summary["orbit"]
+        logger.info("orbit period %.8g (Jeffery %s)", o["period"], o["jeffery_period"])
+
+
+def _pinned_reference(
+    module: Any,
+    params: Any,
+    setup: Any,
+    sizes: tuple[float, float | None],
+    outdir: Path,
+    comm: MPI.Comm,
+    timings: Timings,
+) -> None:
+    """The reference of pinned solids (:func:`fsi_dlm.reference.bodyfitted.solve`), written."""
+    from fsi_dlm import problems
+
+    h, h_solid = sizes
     result = solve(setup, h, comm, h_solid=h_solid, timings=timings)
     summary = write_results(
         outdir, result, comm, problem=module.NAME, parameters=problems.plain(module, params.values)
@@ -365,4 +425,3 @@ def main_problem(args: argparse.Namespace, legacy: list[str]) -> int:
             s["max_displacement"],
         )
     logger.info("%.1f s; results in %s", result["timings"]["total_s"], outdir / "summary.json")
-    return 0

@@ -61,8 +61,6 @@ def write_results(
     renamed into place. ``kind`` is the summary's ``kind``; ``extra`` (keys and
     values) goes into the summary after ``solids``. Returns the summary.
     """
-    import h5py
-
     outdir = Path(outdir)
     for s in result["solids"]:
         if not re.fullmatch(r"[A-Za-z0-9_.+-]+", s.name):
@@ -76,41 +74,7 @@ def write_results(
     entries = []
     try:
         for s in result["solids"]:
-            msh = s.u.function_space.mesh
-            u1 = fem.Function(fem.functionspace(msh, ("Lagrange", 1, (2,))), name="displacement")
-            u1.interpolate(s.u)
-            stem = f"solid_{s.name}"
-            old, msh.name = msh.name, "solid"
-            with dolfinx.io.XDMFFile(comm, str(tmp / f"{stem}.xdmf"), "w") as xdmf:
-                xdmf.write_mesh(msh)
-                xdmf.write_function(u1, 0.0)
-            msh.name = old
-            comm.Barrier()
-            error = None
-            if comm.rank == 0:
-                try:
-                    with h5py.File(tmp / f"{stem}.h5", "a") as f:
-                        f.attrs["solid"] = s.name
-                        g = f.create_group("P2")
-                        g.attrs["order"] = P2_ORDER
-                        g.create_dataset("points", data=s.points)
-                        g.create_dataset("displacement", data=s.displacement)
-                        g.create_dataset("cells", data=s.cells)
-                except OSError as e:
-                    error = f"output = {str(outdir)!r}: cannot write {stem}.h5 ({e})"
-            error = comm.bcast(error, root=0)
-            if error is not None:
-                raise ConfigError(error)
-            entries.append(
-                {
-                    "name": s.name,
-                    "dofs": int(s.dofs),
-                    "force": {"x": s.force[0], "y": s.force[1]},
-                    "load": {"x": s.load[0], "y": s.load[1]},
-                    "max_displacement": s.max_displacement,
-                    "file": f"{stem}.h5",
-                }
-            )
+            entries.append(_write_solid(s, tmp, outdir, comm))
         summary = {
             "kind": kind,
             "problem": problem,
@@ -132,3 +96,48 @@ def write_results(
         if comm.rank == 0:
             shutil.rmtree(tmp, ignore_errors=True)
     return summary
+
+
+def _write_solid(s, tmp: Path, outdir: Path, comm: MPI.Comm) -> dict[str, Any]:
+    """Write ``solid_<name>.xdmf``/``.h5`` of the solid ``s`` into ``tmp``; its summary entry.
+
+    The ``.h5`` also gets the exact P2 field, group ``/P2`` (written on rank 0). Collective.
+
+    Raises:
+        ConfigError: The ``.h5`` cannot be written (named as in ``outdir``).
+    """
+    import h5py
+
+    msh = s.u.function_space.mesh
+    u1 = fem.Function(fem.functionspace(msh, ("Lagrange", 1, (2,))), name="displacement")
+    u1.interpolate(s.u)
+    stem = f"solid_{s.name}"
+    old, msh.name = msh.name, "solid"
+    with dolfinx.io.XDMFFile(comm, str(tmp / f"{stem}.xdmf"), "w") as xdmf:
+        xdmf.write_mesh(msh)
+        xdmf.write_function(u1, 0.0)
+    msh.name = old
+    comm.Barrier()
+    error = None
+    if comm.rank == 0:
+        try:
+            with h5py.File(tmp / f"{stem}.h5", "a") as f:
+                f.attrs["solid"] = s.name
+                g = f.create_group("P2")
+                g.attrs["order"] = P2_ORDER
+                g.create_dataset("points", data=s.points)
+                g.create_dataset("displacement", data=s.displacement)
+                g.create_dataset("cells", data=s.cells)
+        except OSError as e:
+            error = f"output = {str(outdir)!r}: cannot write {stem}.h5 ({e})"
+    error = comm.bcast(error, root=0)
+    if error is not None:
+        raise ConfigError(error)
+    return {
+        "name": s.name,
+        "dofs": int(s.dofs),
+        "force": {"x": s.force[0], "y": s.force[1]},
+        "load": {"x": s.load[0], "y": s.load[1]},
+        "max_displacement": s.max_displacement,
+        "file": f"{stem}.h5",
+    }
