@@ -79,6 +79,13 @@ autodoc_member_order = "bysource"
 autodoc_typehints = "description"
 autodoc_class_signature = "separated"
 
+# With -n (nitpicky, not used by make docs yet): the other libraries' types have no
+# inventory offline (no intersphinx), so only references into fsi_dlm are checked.
+nitpick_ignore_regex = [
+    ("py:.*", r"(numpy|dolfinx|ufl|basix|mpi4py|petsc4py|gmsh|h5py|PIL|matplotlib)(\..*)?"),
+    ("py:.*", r"(pathlib|collections|argparse|types|typing|contextlib|enum|io)\..*"),
+]
+
 html_theme = "alabaster"
 html_title = f"fsi_dlm {release}"
 html_theme_options = {"description": "DLM/FD fluid-structure interaction on FEniCSx"}
