@@ -16,6 +16,7 @@ but the 4-node quadrilateral (the engine's solid cells).
 import contextlib
 import itertools
 from collections.abc import Callable, Iterator, Sequence
+from typing import Any
 
 from mpi4py import MPI
 
@@ -37,8 +38,12 @@ _ids = itertools.count()
 
 
 @contextlib.contextmanager
-def gmsh_model(label: str, options: dict[str, float] | None = None) -> Iterator[None]:
-    """A fresh current gmsh model (removed afterwards), with ``options`` set meanwhile."""
+def gmsh_model(label: str, options: dict[str, float] | None = None) -> Iterator[Any]:
+    """A fresh current gmsh model (removed afterwards), with ``options`` set meanwhile.
+
+    Yields the ``gmsh`` module. Named ``fsi_dlm-<label>-<n>``; gmsh is initialised
+    here (and finalised afterwards) unless the caller runs it already.
+    """
     if own := not gmsh.isInitialized():
         gmsh.initialize(readConfigFiles=False, interruptible=False)
     options = {"General.Terminal": 0, **(options or {})}
@@ -48,10 +53,11 @@ def gmsh_model(label: str, options: dict[str, float] | None = None) -> Iterator[
         for k, v in options.items():
             gmsh.option.setNumber(k, v)
         gmsh.model.add(name)
-        yield
+        yield gmsh
     finally:
-        gmsh.model.setCurrent(name)
-        gmsh.model.remove()
+        if name in gmsh.model.list():
+            gmsh.model.setCurrent(name)
+            gmsh.model.remove()
         with contextlib.suppress(Exception):
             gmsh.model.setCurrent(previous)
         for k, v in saved.items():

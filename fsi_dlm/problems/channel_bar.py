@@ -31,6 +31,16 @@ from fsi_dlm.problems import (
     side,
 )
 
+__all__ = [
+    "DESCRIPTION",
+    "NAME",
+    "PARAMETERS",
+    "bar_box",
+    "build",
+    "validate",
+    "viscoelastic_scales",
+]
+
 NAME = "channel-bar"
 DESCRIPTION = "the paper's case: an elastic bar (or any --solid-mesh) pinned in a channel"
 

@@ -55,6 +55,16 @@ from fsi_dlm.problems import (
     tag_boundaries,
 )
 
+__all__ = [
+    "DESCRIPTION",
+    "NAME",
+    "PARAMETERS",
+    "build",
+    "run_summary",
+    "solid_h_default",
+    "viscoelastic_scales",
+]
+
 NAME = "confined-cylinder"
 DESCRIPTION = "Oldroyd-B benchmark: a fixed cylinder midway in a channel (blockage 0.5)"
 

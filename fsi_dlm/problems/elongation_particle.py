@@ -17,6 +17,19 @@ import numpy as np
 from fsi_dlm.problems import Boundary, ConfigError, Param, Setup, Velocity, rectangle_fluid, solid
 from fsi_dlm.problems.shear_particle import fluid_cell
 
+__all__ = [
+    "DESCRIPTION",
+    "ENGINE_DEFAULTS",
+    "NAME",
+    "PARAMETERS",
+    "build",
+    "capillary",
+    "elongation",
+    "shape",
+    "validate",
+    "viscoelastic_scales",
+]
+
 NAME = "elongation-particle"
 DESCRIPTION = "a free elastic disk in planar elongation u = rate (x, -y): a static shape"
 

@@ -32,6 +32,8 @@ from fsi_dlm.problems import (
     side,
 )
 
+__all__ = ["DESCRIPTION", "NAME", "PARAMETERS", "bar_box", "build", "poiseuille", "validate"]
+
 NAME = "periodic-channel"
 DESCRIPTION = "an x-periodic channel driven by a pressure gradient; optionally a row of bars"
 

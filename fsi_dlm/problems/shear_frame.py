@@ -63,6 +63,29 @@ from fsi_dlm.problems import (
 )
 from fsi_dlm.problems.shear_particle import SOLID_NODES
 
+__all__ = [
+    "DEFAULT_RADIUS",
+    "DESCRIPTION",
+    "ENGINE_DEFAULTS",
+    "NAME",
+    "OVERLAP_CELLS",
+    "PARAMETERS",
+    "PLACEMENT_TRIES",
+    "Repulsion",
+    "build",
+    "capillary",
+    "centres",
+    "closest_approach",
+    "fluid_cell",
+    "linear_shear",
+    "names",
+    "particles",
+    "radius",
+    "repulsion_range",
+    "shape",
+    "validate",
+]
+
 NAME = "shear-frame"
 DESCRIPTION = "a sliding bi-periodic (Lees-Edwards) frame in simple shear, a particle optional"
 

@@ -35,6 +35,22 @@ from fsi_dlm.problems import (
     solid,
 )
 
+__all__ = [
+    "DESCRIPTION",
+    "ENGINE_DEFAULTS",
+    "NAME",
+    "PARAMETERS",
+    "SOLID_NODES",
+    "build",
+    "capillary",
+    "couette",
+    "fluid_cell",
+    "jeffery_period",
+    "shape",
+    "validate",
+    "viscoelastic_scales",
+]
+
 NAME = "shear-particle"
 DESCRIPTION = "a free elastic disk or ellipse in simple shear between moving walls"
 

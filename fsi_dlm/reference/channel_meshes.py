@@ -20,7 +20,7 @@ from mpi4py import MPI
 import numpy as np
 
 from dolfinx import mesh as dmesh
-from fsi_dlm.reference.mesh import _gmsh_model
+from fsi_dlm.geometry.gmsh_mesh import gmsh_model
 
 __all__ = [
     "CYLINDER",
@@ -125,7 +125,8 @@ def confined_cylinder_mesh(
     }
     from dolfinx.io.gmsh import model_to_mesh
 
-    with _gmsh_model(options) if comm.rank == 0 else contextlib.nullcontext() as gmsh:
+    on_root = comm.rank == 0
+    with gmsh_model("confined-cylinder", options) if on_root else contextlib.nullcontext() as gmsh:
         if comm.rank == 0:
             occ, model = gmsh.model.occ, gmsh.model
             y0, H = (0.0 if half else -2.0 * R), 2.0 * R

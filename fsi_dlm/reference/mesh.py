@@ -24,7 +24,6 @@ tags of the problem's boundary parts on the fluid's outer boundary
 import contextlib
 import dataclasses
 import itertools
-from collections.abc import Iterator
 from typing import Any
 
 from mpi4py import MPI
@@ -34,6 +33,7 @@ import numpy.typing as npt
 
 from dolfinx import mesh as dmesh
 from fsi_dlm.errors import ConfigError
+from fsi_dlm.geometry.gmsh_mesh import gmsh_model
 from fsi_dlm.spec.problem import Setup
 
 __all__ = [
@@ -51,7 +51,6 @@ __all__ = [
 
 #: Cell tag of the fluid region; facet tag of the fluid's outer boundary.
 FLUID = OUTER = 1
-_ids = itertools.count()
 
 
 @dataclasses.dataclass
@@ -102,35 +101,6 @@ def _loops(outline: Any) -> list[npt.NDArray[np.float64]]:
         if loop.ndim != 2 or loop.shape[1] != 2 or len(loop) < 3 or not np.isfinite(loop).all():
             raise ConfigError(f"fluid outline: {loop.tolist()!r} is no polygon of 3 or more points")
     return loops
-
-
-@contextlib.contextmanager
-def _gmsh_model(options: dict[str, float]) -> Iterator[Any]:
-    """A fresh current gmsh model (removed afterwards), with ``options`` set meanwhile."""
-    import gmsh
-
-    own = not gmsh.isInitialized()
-    if own:
-        gmsh.initialize(readConfigFiles=False, interruptible=False)
-    options = {"General.Terminal": 0, **options}
-    saved = {k: gmsh.option.getNumber(k) for k in options}
-    previous = gmsh.model.getCurrent()
-    name = f"fsi_dlm-bodyfitted-{next(_ids)}"
-    try:
-        for k, v in options.items():
-            gmsh.option.setNumber(k, v)
-        gmsh.model.add(name)
-        yield gmsh
-    finally:
-        if name in gmsh.model.list():
-            gmsh.model.setCurrent(name)
-            gmsh.model.remove()
-        with contextlib.suppress(Exception):
-            gmsh.model.setCurrent(previous)
-        for k, v in saved.items():
-            gmsh.option.setNumber(k, v)
-        if own:
-            gmsh.finalize()
 
 
 def _build(gmsh: Any, loops, setup: Setup, h: float, h_solid: float) -> None:
@@ -229,7 +199,7 @@ def create_mesh(
     }
     from dolfinx.io.gmsh import model_to_mesh
 
-    with _gmsh_model(options) if comm.rank == 0 else contextlib.nullcontext() as gmsh:
+    with gmsh_model("bodyfitted", options) if comm.rank == 0 else contextlib.nullcontext() as gmsh:
         error = None
         if comm.rank == 0:
             try:
