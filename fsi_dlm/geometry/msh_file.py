@@ -3,7 +3,7 @@
 # This file is part of fsi_dlm
 #
 # SPDX-License-Identifier:    MIT
-"""A solid read from a user's gmsh ``.msh`` file (:class:`MshFile`).
+"""A solid read from a user's gmsh ``.msh`` file (``MshFile``).
 
 The file must be a 2D mesh of 4-node quadrilaterals: its physical surface(s)
 are the solid, its physical curves the solid's facet parts by name. The file

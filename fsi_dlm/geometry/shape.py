@@ -3,7 +3,7 @@
 # This file is part of fsi_dlm
 #
 # SPDX-License-Identifier:    MIT
-"""What a solid shape is and gives: the interface :class:`Shape` and its :class:`SolidMesh`.
+"""What a solid shape is and gives: the interface ``Shape`` and the ``SolidMesh`` it meshes into.
 
 :meth:`Shape.mesh` gives the undeformed solid mesh of the DLM/FD engine, a
 :class:`SolidMesh` (the mesh, its facet tags, its named boundary parts);

@@ -5,9 +5,10 @@
 # SPDX-License-Identifier:    MIT
 """Solid shapes: each meshes itself (quadrilaterals) and adds itself to a gmsh OCC model.
 
-:meth:`Shape.mesh` gives the undeformed solid mesh of the DLM/FD engine, a degree-1
-quadrilateral dolfinx mesh (gdim 2) with named boundary parts (:class:`SolidMesh`);
-:meth:`Shape.occ` adds the same geometry to the current gmsh OpenCASCADE model, for the
+Each shape implements :class:`~fsi_dlm.geometry.shape.Shape`: ``mesh()`` gives the
+undeformed solid mesh of the DLM/FD engine, a degree-1 quadrilateral dolfinx mesh
+(gdim 2) with named boundary parts (:class:`~fsi_dlm.geometry.shape.SolidMesh`);
+``occ()`` adds the same geometry to the current gmsh OpenCASCADE model, for the
 body-fitted reference (the fluid minus the shapes, fragmented so interfaces conform).
 
 * :class:`Rectangle` (the paper's bar) is ``dolfinx.mesh.create_rectangle``, the very
@@ -23,11 +24,12 @@ body-fitted reference (the fluid minus the shapes, fragmented so interfaces conf
   eccentric angle instead of arc length (a size callback on the curve): the polygon is
   then the affine image of a regular polygon, with the ellipse's exact axes ratio of
   the second moments.
-* :class:`MshFile` reads a user's ``.msh`` (physical curves: facet parts by name; the
-  physical surface(s): the solid); its ``occ()`` adds the polygon of its boundary. It is
-  defined in :mod:`fsi_dlm.geometry.msh_file` and re-exported here, with the interface
-  :class:`Shape` (:mod:`fsi_dlm.geometry.shape`) and :class:`SolidMesh`, so that a
-  problem finds every shape in ``fsi_dlm.problems.shapes``.
+* :class:`~fsi_dlm.geometry.msh_file.MshFile` reads a user's ``.msh`` (physical curves:
+  facet parts by name; the physical surface(s): the solid); its ``occ()`` adds the
+  polygon of its boundary. It is defined in :mod:`fsi_dlm.geometry.msh_file` and
+  re-exported here, with the interface ``Shape`` and ``SolidMesh``
+  (:mod:`fsi_dlm.geometry.shape`), so that a problem finds every shape in
+  ``fsi_dlm.problems.shapes``.
 * :func:`write_rectangle_msh` writes a :class:`Rectangle` as a ``.msh`` file.
 
 gmsh runs on rank 0 only (:mod:`fsi_dlm.geometry.gmsh_mesh`): a fresh model, removed

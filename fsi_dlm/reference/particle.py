@@ -288,7 +288,8 @@ def torque_free(
         h_solid: Mesh size on and near the particle (default ``h``).
         timings: Where to accumulate the time of each phase.
         keep: Also return the mesh (``mesh_data``) and the nodal forces at ``omega*``
-            (``nodal_force``, ``V``, ``particle_dofs``) for :func:`deformation`.
+            (``nodal_force``, ``V``, ``particle_dofs``) for
+            :func:`~fsi_dlm.reference.particle_deformation.deformation`.
 
     Returns:
         ``omega`` (``-T0 / T1``), ``torque_coefficients`` ``[T0, T1]``, ``force``

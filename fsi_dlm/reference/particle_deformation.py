@@ -117,11 +117,12 @@ def deformation(
     """The linearised static deformation of the free particle (collective).
 
     Returns:
-        :func:`torque_free`'s values (the rigid particle), ``imbalance`` (``[Fx, Fy, T]``
-        of the load removed to balance it), ``solid`` (a
-        :class:`~fsi_dlm.reference.bodyfitted.SolidResult`: the displacement, rigid motion
-        removed), ``reference`` and ``deformed`` (:func:`moments` of the undeformed and
-        deformed solid), ``dofs``; all global but ``solid.u``.
+        :func:`~fsi_dlm.reference.particle.torque_free`'s values (the rigid
+        particle), ``imbalance`` (``[Fx, Fy, T]`` of the load removed to balance
+        it), ``solid`` (a :class:`~fsi_dlm.reference.bodyfitted.SolidResult`: the
+        displacement, rigid motion removed), ``reference`` and ``deformed``
+        (:func:`~fsi_dlm.reference.particle.moments` of the undeformed and deformed
+        solid), ``dofs``; all global but ``solid.u``.
     """
     t = timings if timings is not None else Timings()
     s = particle(setup)

@@ -3,7 +3,7 @@
 # This file is part of fsi_dlm
 #
 # SPDX-License-Identifier:    MIT
-"""The conditions on the fluid's boundary, and :class:`Boundary`: a named part and its condition.
+"""The conditions on the fluid's boundary, and ``Boundary``: a named part and its condition.
 
 Dirichlet conditions (:class:`NoSlip`, :class:`Velocity`), natural ones
 (:class:`Traction`, :class:`Pressure`, :class:`Free`) and periodic pairs

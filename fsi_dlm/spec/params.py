@@ -3,7 +3,7 @@
 # This file is part of fsi_dlm
 #
 # SPDX-License-Identifier:    MIT
-"""The parameters of a problem: :class:`Param`, its :data:`KINDS`, and :func:`check_value`.
+"""The parameters of a problem: ``Param``, its ``KINDS``, and ``check_value``.
 
 Each :class:`Param` of a problem's ``PARAMETERS`` becomes an option ``--name``
 of ``python -m fsi_dlm run --problem ...`` and a key of the ``[problem]`` table

@@ -30,7 +30,7 @@ and :class:`Setup` and the helpers that build them (:func:`rectangle_fluid`,
 :func:`msh_fluid`, :func:`solid`). The boundary conditions and
 :class:`~fsi_dlm.spec.conditions.Boundary` are defined in
 :mod:`fsi_dlm.spec.conditions` and re-exported here, with the checks
-:func:`check_setup` and :func:`check_memory` of :mod:`fsi_dlm.geometry.checks`,
+``check_setup`` and ``check_memory`` of :mod:`fsi_dlm.geometry.checks`,
 so that the engine reads everything of a setup as ``problem.<name>``; the
 parameters (:class:`~fsi_dlm.spec.params.Param`) are in :mod:`fsi_dlm.spec.params`.
 """
@@ -88,7 +88,8 @@ class Fluid:
 
     Attributes:
         mesh: Quadrilateral mesh of the whole domain.
-        facet_tags: Tags of the boundary parts (:func:`tag_boundaries`).
+        facet_tags: Tags of the boundary parts
+            (:func:`~fsi_dlm.geometry.meshes.tag_boundaries`).
         boundaries: The parts, each with its condition; the parts not listed
             get the natural condition (zero traction).
         eta: Viscosity.
@@ -97,7 +98,7 @@ class Fluid:
             domain's outer boundary, for the body-fitted reference; None for
             a rectangle, which it reads from the mesh's bounding box.
         mean_velocity: The mean of the velocity over the domain, a vector. A
-            domain whose parts are all :class:`Periodic`/:class:`Paired` (a
+            domain whose parts are all ``Periodic``/``Paired`` (a
             bi-periodic frame) has a constant velocity mode, which this fixes
             (the frame's reference: ``(0, 0)`` for a frame centred at the
             origin in the shear ``(gamma y, 0)``); None otherwise.
