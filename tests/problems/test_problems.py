@@ -121,6 +121,27 @@ def test_problem_parameter_of_wrong_type(capsys, tempdir):
         assert "solid_h = 'fine': must be a number" in err
 
 
+def _integer_parameters() -> list[tuple[str, str]]:
+    """(problem, parameter) for every ``int`` parameter of the built-in problems."""
+    found = []
+    for name in problems.BUILTIN:
+        found += [(name, q.name) for q in problems.load(name).PARAMETERS if q.kind == "int"]
+    return found
+
+
+@pytest.mark.parametrize(("problem", "name"), _integer_parameters())
+def test_negative_integer_parameter_refused(problem, name, capsys, tempdir):
+    """The built-ins' integer parameters (a count, a seed) refuse -5 in one line naming it,
+    exit 2, before anything is written (numpy would refuse a negative seed in a traceback)."""
+    out = tempdir / "o"
+    option = "--" + name.replace("_", "-")
+    assert main(["run", "--problem", problem, option, "-5", "--output", str(out)]) == 2
+    err = _error(capsys)
+    if COMM.rank == 0:
+        assert err.startswith(f"fsi_dlm: error: {name} = -5: "), err
+    assert not out.exists()
+
+
 def test_problem_table_round_trip(tempdir):
     """config.toml holds the problem in a [problem] table; rerunning it resolves the same."""
     out = tempdir / "out"
