@@ -111,6 +111,7 @@ def worker(
     from fsi_dlm.engine.solver import DLMSolver
     from fsi_dlm.problems.channel_bar import bar_box
     from fsi_dlm.problems.parameters import Parameters
+    from fsi_dlm.simulation.command import parse_petsc_options
 
     comm = MPI.COMM_WORLD
     t_imported = time.perf_counter()
@@ -146,7 +147,7 @@ def worker(
             self.step_log.append(rec)
 
     fr.DLMSolver = Probe
-    opts = fr.parse_petsc_options(petsc_options) if petsc_options else None
+    opts = parse_petsc_options(petsc_options) if petsc_options else None
     comm.Barrier()
     t0 = time.perf_counter()
     summary = fr.run_case(params, outdir, comm, petsc_options=opts, write_fields=True)
@@ -224,14 +225,14 @@ def floor_worker(name: str, result_path: Path, petsc_options: str) -> int:
     importlib.import_module("fsi_dlm")
     from mpi4py import MPI
 
-    import fsi_dlm.simulation.case as fr
     from fsi_dlm.engine.solver import DLMSolver
     from fsi_dlm.problems.parameters import Parameters
+    from fsi_dlm.simulation.command import parse_petsc_options
 
     comm = MPI.COMM_WORLD
     case = {k: v for k, v in CASES[name].items() if k != "np"}
     params = Parameters.from_dict(case, source=f"benchmark case {name}")
-    opts = fr.parse_petsc_options(petsc_options) if petsc_options else None
+    opts = parse_petsc_options(petsc_options) if petsc_options else None
     solver = DLMSolver(params, comm, petsc_options=opts)
     solver.update_coupling()
     fact, solve = solver.direct_solve_seconds()

@@ -26,7 +26,7 @@ __all__ = ["COMMANDS", "main"]
 
 #: command name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "run": ("fsi_dlm.simulation.case", "run the DLM/FD solver for one parameter set"),
+    "run": ("fsi_dlm.simulation.command", "run the DLM/FD solver for one parameter set"),
     "problems": ("fsi_dlm.problems.loader", "list the built-in problems, a line each"),
     "study": (
         "fsi_dlm.studies.command",

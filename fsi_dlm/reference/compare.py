@@ -206,7 +206,7 @@ def _run_files(run: Path, names: list[str | None]) -> dict[str | None, Path]:
 
 
 def _read_run_solid(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    from fsi_dlm.io.fields import read_h5_fields
+    from fsi_dlm.io.readback import read_h5_fields
 
     try:
         data = read_h5_fields(path, ["displacement"])
