@@ -35,11 +35,6 @@ import types
 
 __all__: list[str] = []
 
-# autosummary imports every module of a package, private ones included, before
-# it drops those whose name starts with "_"; fsi_dlm/__main__.py runs the
-# command line when imported. A stand-in keeps it from running during the build.
-sys.modules.setdefault("fsi_dlm.__main__", types.ModuleType("fsi_dlm.__main__"))
-
 project = "fsi_dlm"
 author = "fsi_dlm developers"
 copyright = "2026, fsi_dlm developers"

@@ -148,3 +148,10 @@ def test_layers_contract_matches_the_packages():
     packages = {f"fsi_dlm.{p.name}" for p in PACKAGE.iterdir() if (p / "__init__.py").exists()}
     ground = {f"fsi_dlm.{f[:-3]}" for f in TOP_LEVEL - {"__init__.py", "__main__.py"}}
     assert named == packages | ground
+
+
+def test_pyproject_lists_every_package():
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    packages = {".".join(p.parent.relative_to(ROOT).parts) for p in PACKAGE.rglob("__init__.py")}
+    assert set(config["packages"]) == packages | {"fsi_dlm.forms"}
+    assert config["package-dir"]["fsi_dlm.forms"] == "forms"

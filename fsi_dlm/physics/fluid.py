@@ -61,11 +61,9 @@ class FluidBody:
             when some are nonzero, else None.
         K_f, G_f, G_fT: The Stokes blocks (Dirichlet rows and columns removed).
         b_v, b_p: Right-hand sides of the momentum and continuity rows.
-
-    Attributes (closed domains):
-        closed: Every part prescribes the velocity.
-        mean_row, mean_col, r: The zero-mean pressure constraint, its
-            transpose and its multiplier (:meth:`_zero_mean`), else None.
+        closed: Every part prescribes the velocity (a closed domain).
+        mean_row, mean_col, r: A closed domain's zero-mean pressure constraint,
+            its transpose and its multiplier (:meth:`_zero_mean`), else None.
 
     Raises:
         ConfigError: On an unknown condition, or a closed domain whose

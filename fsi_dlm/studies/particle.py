@@ -11,23 +11,23 @@ when it was interrupted) and the body-fitted references (``python -m fsi_dlm
 reference --problem ...`` through :func:`fsi_dlm.reference.command.run`,
 ``DIR/references/<id>/``):
 
-``disk``        stiff disk (Ca = 1e-3, radius 0.1, box 2x1) at three fluid meshes: mean
-                ``omega`` over a window against the body-fitted torque-free rate, rate;
-``disk-dt``     the same disk at smaller dt over a shorter time: the order in dt of its
-                rate and the rate extrapolated to dt = 0 at each mesh;
-``ellipse``     stiff ellipse (aspect 2, semi-major 0.15) over a full turn: period against
-                the body-fitted orbit and Jeffery (1922), centroid drift;
-``dt``          the ellipse's angle at a fixed time for several dt: order in time;
-``dt-soft``     a soft disk's deformation D early in its transient (t ~ its relaxation
-                time) for dt halved four times: the order in dt of a quantity that the
-                time error dominates (backward Euler: first order);
-``soft``        soft disks, Ca = 0.025 ... 0.2 in the box 2x1: steady D / Ca and angle;
-``soft-box``    Ca = 0.025 in the box 4x2 at the same cell size (the small-Ca limit);
-``aspect``      stiff ellipses of other aspect ratios (1.5, 3, 4) over a quarter turn with the
-                problem's defaults (dt, solid mesh size): period against the body-fitted
-                orbit (the defaults must hold without tuning per case);
-``elongation``  a disk in planar elongation (Ca_e = 0.01), boxes 1, 2, 4: D against the
-                body-fitted linearised deformation, D / (2 Ca_e) -> 1.
+- ``disk``: stiff disk (Ca = 1e-3, radius 0.1, box 2x1) at three fluid meshes: mean
+  ``omega`` over a window against the body-fitted torque-free rate, rate;
+- ``disk-dt``: the same disk at smaller dt over a shorter time: the order in dt of its rate
+  and the rate extrapolated to dt = 0 at each mesh;
+- ``ellipse``: stiff ellipse (aspect 2, semi-major 0.15) over a full turn: period against
+  the body-fitted orbit and Jeffery (1922), centroid drift;
+- ``dt``: the ellipse's angle at a fixed time for several dt: order in time;
+- ``dt-soft``: a soft disk's deformation D early in its transient (t ~ its relaxation time)
+  for dt halved four times: the order in dt of a quantity that the time error dominates
+  (backward Euler: first order);
+- ``soft``: soft disks, Ca = 0.025 ... 0.2 in the box 2x1: steady D / Ca and angle;
+- ``soft-box``: Ca = 0.025 in the box 4x2 at the same cell size (the small-Ca limit);
+- ``aspect``: stiff ellipses of other aspect ratios (1.5, 3, 4) over a quarter turn with the
+  problem's defaults (dt, solid mesh size): period against the body-fitted orbit (the
+  defaults must hold without tuning per case);
+- ``elongation``: a disk in planar elongation (Ca_e = 0.01), boxes 1, 2, 4: D against the
+  body-fitted linearised deformation, D / (2 Ca_e) -> 1.
 
 ``--quick`` runs tiny versions (coarse meshes, short times; no full turn) in well under
 a minute; ``--parts`` selects some of the groups above. Writes ``DIR/particle.json``
