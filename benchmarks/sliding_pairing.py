@@ -14,7 +14,7 @@ For each ``--sliding-pairing`` (``mortar``, ``nodal``):
   in the frame drifting up at 0.5, ``--drift``, so the flow far from it is
   ``(gamma y, 0.5)``; F(32x32), dt = 0.02, 40 steps: its centroid crosses
   ``y = H/2`` at t = 0.4): at every step the largest jump of the velocity
-  across the sliding boundary (``fsi_dlm.fem.periodic.trace_jump``: at the top
+  across the sliding boundary (``fsi_dlm.fem.pairing.trace_jump``: at the top
   nodes, and at 10 points inside each top edge), and the centroid and its
   velocity (finite differences) against the undisturbed flow at the centroid
   at the start of the step (the geometry is explicit), ``(gamma y_c,

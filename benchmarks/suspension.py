@@ -6,7 +6,7 @@
 """Cost of a physical-time step of the 16-particle sliding frame against one factorisation + solve.
 
 ``shear-frame --particles 16 --area-fraction 0.2 --seed 0 --E 3e3 --dt 0.02``
-(docs/suspensions.md) at F(``--fluid``): the mean wall (and process) time of
+(docs/frames.md) at F(``--fluid``): the mean wall (and process) time of
 a step (the coupling, the sliding pairing's new ``P`` and reduced fluid
 blocks, Newton's iterates of the 16 neo-Hookean disks, the linear solves)
 against the floor, one fresh MUMPS factorisation + solve of that step's

@@ -47,9 +47,10 @@
 # ## Implementation
 #
 # Everything is in the `fsi_dlm` package: UFL forms in `fsi_dlm.forms`,
-# point location and basis tabulation in `fsi_dlm.fem.coupling`, the block
-# system in `fsi_dlm.fem.assembly`, the loop in `fsi_dlm.engine.solver`. Here we run the
-# base case through the same function the command line uses.
+# point location and basis tabulation in `fsi_dlm.fem.coupling`, the blocks in
+# `fsi_dlm.fem.assembly` and the system of a step in `fsi_dlm.engine.step_system`, the
+# solver in `fsi_dlm.engine.solver` and its pseudo-time loop in `fsi_dlm.engine.loops`.
+# Here we run the base case through the same function the command line uses.
 
 # +
 import logging

@@ -18,7 +18,8 @@
 # ```
 #
 # (about 12 s on one core). The physics, the measured tables and the figures are in
-# `docs/particles.md`; the whole study is `python -m fsi_dlm study particle`.
+# `docs/particles-record.md` (the guide: `docs/particles.md`); the whole study is
+# `python -m fsi_dlm study particle`.
 #
 # ## The problem
 #
@@ -124,7 +125,7 @@ log.info(
 # rate is largest across the flow), and once it lies in the compressional quadrant
 # (theta below 0) the flow squeezes the particle: $D$ falls well below its rest value
 # 0.2. Over a longer time the particle keeps turning (the study's stiff ellipse runs a
-# full turn; `docs/particles.md`).
+# full turn; `docs/particles-record.md`).
 #
 # Self-checks: the run reached its end; the incompressible neo-Hookean solid keeps its
 # area to the solver's tolerance; the material turns clockwise at every step, on

@@ -29,7 +29,7 @@ Note:
     give: the two traces agree exactly at every slave node (``P x + g``
     holds to round-off), where the mortar pairing's differ by the
     projection's error (measured, :func:`fsi_dlm.fem.pairing.trace_jump` of a stiff disk crossing
-    the sliding top of ``shear-frame``, docs/suspensions.md: 6.7e-16 against
+    the sliding top of ``shear-frame``, docs/frames.md: 6.7e-16 against
     1.2e-3 at the nodes, 2.6e-3 against 1.5e-3 between them, 64 x 64 cells).
 
     A ``mortar`` pairing makes the top trace the L2 projection of the shifted

@@ -12,7 +12,7 @@ undeformed solid mesh of the DLM/FD engine, a degree-1 quadrilateral dolfinx mes
 body-fitted reference (the fluid minus the shapes, fragmented so interfaces conform).
 
 * :class:`Rectangle` (the paper's bar) is ``dolfinx.mesh.create_rectangle``, the very
-  call of the former ``fsi_dlm.mesh.create_solid_mesh``, so results do not change.
+  call the paper's bar was meshed with before there were shapes, so results do not change.
 * Curved shapes are meshed by gmsh, whose OCC curves are exact circles and ellipses:
   the nodes lie on the exact boundary, so the area and perimeter of the straight-sided
   mesh converge like ``h^2``. The quadrilaterals: Frontal-Delaunay triangles

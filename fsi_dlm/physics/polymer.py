@@ -6,7 +6,8 @@
 """Oldroyd-B polymer stress for the DLM/FD engine (first, staggered implementation).
 
 A :class:`PolymerStress` lives on the engine's fluid mesh, over the whole domain
-(the fictitious fluid inside the solids included, see docs/viscoelastic.md).
+(the fictitious fluid inside the solids included, see docs/viscoelastic-record.md,
+"Design: Oldroyd-B in the DLM/FD engine").
 It holds the polymer stress ``tau`` (continuous Q1, symmetric) and ``G``, the
 L2 projection of ``grad v`` into continuous Q1 (DEVSS-G). Attached to a
 :class:`fsi_dlm.engine.solver.DLMSolver` (``solver.polymer``), it is updated from the
@@ -38,7 +39,7 @@ After each update the conformation ``c = I + (lambda / eta_p) tau`` is checked
 for positive definiteness (:class:`fsi_dlm.physics.conformation.ConformationMonitor`,
 labelled with the loop's pass, step or time, :meth:`PolymerStress.set_when`),
 and the relative change of ``tau`` is kept (:attr:`PolymerStress.changes`);
-:func:`fsi_dlm.simulation.case.polymer_summary` puts both into ``summary.json``.
+:func:`fsi_dlm.simulation.summary.polymer_summary` puts both into ``summary.json``.
 """
 
 import math

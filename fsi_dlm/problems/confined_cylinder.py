@@ -32,7 +32,7 @@ multiplier node at rest), the fluid Oldroyd-B by default (``--fluid-model``; the
 engine's staggered polymer stress, :mod:`fsi_dlm.physics.polymer`). Its ``drag_K`` on
 the default mesh (``--fluid 320x32``, h = R/8) is within 0.2 % (D sets) and
 1.4 % (B sets) of the body-fitted K at Wi = 0, within 1.3 % and 2 % at Wi = 0.6
-(docs/viscoelastic.md).
+(docs/viscoelastic-record.md, "DLM/FD confined cylinder: the drag").
 """
 
 import dataclasses
@@ -92,9 +92,10 @@ def viscoelastic_scales(p) -> tuple[float, float]:
 def solid_h_default(set_: str) -> float:
     """The default cylinder mesh size in fluid cells: 1.5 for the D sets, 0.7 for the B sets.
 
-    Measured (docs/viscoelastic.md, "DLM/FD drag"): with multipliers on the boundary only
-    (B), points 1.5 fluid cells apart let the flow through the cylinder (K 13 % low);
-    0.7 holds it. With multipliers at every node (D), 1.5 is within 0.4 % at h = R/10.
+    Measured (docs/viscoelastic-record.md, "DLM/FD confined cylinder: the drag"): with
+    multipliers on the boundary only (B), points 1.5 fluid cells apart let the flow through
+    the cylinder (K 13 % low); 0.7 holds it. With multipliers at every node (D), 1.5 is
+    within 0.4 % at h = R/10.
     """
     return 1.5 if SETS[set_][0] else 0.7
 

@@ -9,7 +9,7 @@ The box ``[-L/2, L/2] x [-H/2, H/2]`` with ``u = rate (x, -y)`` on all four
 sides (``--strain-rate``); the pressure is fixed by its zero mean. The disk
 of radius ``--radius`` at the origin stretches along x to a steady ellipse;
 to leading order in ``Ca_e = eta rate / mu`` its Taylor deformation is
-``D = 2 Ca_e`` in unbounded flow (background in ``docs/particles.md``).
+``D = 2 Ca_e`` in unbounded flow (background in ``docs/particles-record.md``).
 """
 
 import numpy as np

@@ -26,7 +26,7 @@ __all__ = [
 ]
 
 
-#: Linear solver strategies (see :data:`fsi_dlm.engine.linear_system.SOLVER_OPTIONS`).
+#: Linear solver strategies (see :data:`fsi_dlm.engine.solver_options.SOLVER_OPTIONS`).
 SOLVERS = ("lu", "reuse", "blr")
 
 

@@ -14,7 +14,7 @@ The engine pairs top and bottom by L2 projection (:mod:`fsi_dlm.fem.periodic`,
 ``mortar``, the default of ``--sliding-pairing``), exact for the linear shear
 ``(gamma y, 0)`` at every shift, or nodally (``--sliding-pairing nodal``: the
 top and bottom traces agree exactly at the top nodes, not between them; the
-linear shear is not exact; docs/suspensions.md has the measured trade-off).
+linear shear is not exact; docs/frames.md has the measured trade-off).
 The velocity's constant mode (no wall) is fixed by its mean over the frame
 (``Fluid.mean_velocity``, the mean of the shear, ``(0, --drift)``): with no
 drift the frame's centre is at rest; with it the flow is ``(gamma y,

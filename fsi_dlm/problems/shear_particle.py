@@ -15,7 +15,8 @@ its major axis at ``--angle`` from the x axis, meshed by gmsh with
 quadrilaterals of size ``--solid-h`` (default: 1.5 fluid cells), an ellipse's
 boundary nodes evenly spaced in its eccentric angle (``--solid-nodes``: the
 polygon has the ellipse's exact second-moment axes ratio; ``arc``: evenly in arc
-length, a blunter polygon; docs/particles.md, *Other aspect ratios*). It is free:
+length, a blunter polygon; docs/particles-record.md, *Other aspect ratios with the same
+defaults*). It is free:
 no node is pinned, the multipliers carry its rigid motion. Capillary number
 ``Ca = eta gamma / mu``, ``mu = E / 3``.
 """

@@ -6,7 +6,7 @@
 """Body-fitted reference solution of the linearised steady channel-bar problem.
 
 This is the independent check of the DLM/FD solver (issue 4): the same
-physics as ``fsi_dlm/data/bodyfitted_base.json``, computed in the project.
+physics as ``fsi_dlm/reference/data/bodyfitted_base.json``, computed in the project.
 
 1. Stokes flow (viscosity ``eta``, traction ``sigma n = -dp n`` on ``x = 0``,
    zero traction on ``x = L``, no-slip on ``y = 0`` and ``y = H``) around the

@@ -13,7 +13,7 @@ take well under a minute in serial on a 2-core machine, a third of it the
 finest pair and a third the 160 cells/unit reference). Each solution's
 profile along the bar's left side ``x = x_c - w/2`` is compared with the
 body-fitted solution of the same linearised problem (:mod:`fsi_dlm.reference.channel_bar`,
-computed once and cached, or the shipped ``fsi_dlm/data/bodyfitted_base.json``
+computed once and cached, or the shipped ``fsi_dlm/reference/data/bodyfitted_base.json``
 for the base case).
 
 The errors of ``|u|`` along the side (top-left, maximum, relative L2) and
@@ -284,7 +284,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     ref.add_argument(
         "--reference-json",
         action="store_true",
-        help="compare with the shipped fsi_dlm/data/bodyfitted_base.json (base case only)",
+        help="compare with the shipped fsi_dlm/reference/data/bodyfitted_base.json"
+        " (base case only)",
     )
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument(

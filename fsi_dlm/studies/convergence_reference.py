@@ -9,7 +9,7 @@
 problem with the project's body-fitted solver
 (:mod:`fsi_dlm.reference.channel_bar`) once and caches it in
 ``DIR/reference/summary.json`` (reused when its parameters and grid match),
-or takes the shipped ``fsi_dlm/data/bodyfitted_base.json`` for the base
+or takes the shipped ``fsi_dlm/reference/data/bodyfitted_base.json`` for the base
 case. :func:`check_grid` refuses a grid the bar's edges do not lie on.
 """
 

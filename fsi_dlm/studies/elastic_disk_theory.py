@@ -43,7 +43,7 @@ by the tests, not copied):
    frame ``S`` multiplies the normal part by ``s_n = 2ab / (a+b)^2`` and the shear part by
    ``s_s = (a^2 + b^2) / (a+b)^2``. Checks: a circle (``s_n = s_s = 1/2``) held rigid
    (``D = 0``) carries ``4 eta E``, the traction ``4 eta E . n`` quoted in
-   docs/particles.md; a rigid ellipse (``mu -> infinity``) turns at Jeffery's 2D rate
+   docs/particles-record.md; a rigid ellipse (``mu -> infinity``) turns at Jeffery's 2D rate
    ``-gamma (a^2 sin^2 phi + b^2 cos^2 phi) / (a^2 + b^2)`` (:func:`rigid_ellipse_rate`).
    These three relations give ``L`` from ``B`` (:func:`velocity_gradient`): the ODE
    system of the transient (:func:`integrate`).
@@ -81,8 +81,8 @@ fluid or solid), an initially circular particle, an exactly incompressible 2D
 neo-Hookean solid (optionally Kelvin-Voigt), no slip on the interface. The DLM/FD runs of
 ``shear-particle`` with the default sets ``B_V``/``D_V`` keep the fictitious fluid's
 viscous stress inside the solid (the ``SV`` sets remove it): their particle is the
-``lam = 1`` case; the ``SV`` sets model ``lam = 0`` (docs/particles.md, "Soft disks in
-shear", compares both with runs).
+``lam = 1`` case; the ``SV`` sets model ``lam = 0`` (docs/particles-record.md, "Soft
+disks in shear", compares both with runs).
 
 We could not read Gao, Hu and Ponte Castañeda's paper (only its abstract, which states
 that its 2D steady states have simple closed forms): the ``lam = 0`` formulas above are

@@ -1,7 +1,7 @@
 """The DLM/FD solver on the channel-bar problem: sets, modes, linearity, parallel.
 
 Reference values come from the body-fitted profile shipped in
-``fsi_dlm/data/bodyfitted_base.json`` (an independent computation, see its
+``fsi_dlm/reference/data/bodyfitted_base.json`` (an independent computation, see its
 README) and from exact properties of the linear problem (linearity in dp,
 the pseudo-time fixed point not depending on dt, the steady mode solving the
 same fixed point). Small meshes keep the suite fast: F(20x20)/S(2x10) is the

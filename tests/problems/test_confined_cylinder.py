@@ -26,7 +26,7 @@ from fsi_dlm.problems.parameters import Parameters
 from fsi_dlm.reference.cylinder import continuation_path
 
 H = 0.2  # cylinder mesh size of the test (in radii): 479 cells on the half channel
-K_NEWTONIAN = 132.36  # Newtonian drag factor at blockage 0.5 (docs/viscoelastic.md)
+K_NEWTONIAN = 132.36  # Newtonian drag factor at blockage 0.5 (docs/viscoelastic-record.md)
 
 
 @pytest.fixture

@@ -10,8 +10,9 @@ under ``mpirun -n 2 python -m mpi4py -m pytest tests/reference/test_channel_bar.
 there, ``test_parallel_equals_serial`` compares the distributed solve with a
 serial one on each rank.
 
-Tolerances come from the grid study against ``fsi_dlm/data/bodyfitted_base.json``
-(Taylor-Hood in both problems, measured serial and with 2, 3, 5 ranks)::
+Tolerances come from the grid study against
+``fsi_dlm/reference/data/bodyfitted_base.json`` (Taylor-Hood in both problems, measured
+serial and with 2, 3, 5 ranks)::
 
     cells/unit   top-left |u|   error     max error, y >= 0.05   force x    force y
     20           2.2203e-4      -1.16 %   7.7 % (at y = 0.05)    -0.08 %    +7.2 %

@@ -6,7 +6,7 @@
 """The exact 2D neo-Hookean disk in unbounded shear (fsi_dlm.studies.elastic_disk_theory).
 
 Pure numpy, the same on every rank (serial and ``mpirun -n 2`` alike). The independent
-references: the small-deformation limit of docs/particles.md (traction ``4 eta E . n`` on a
+references: the small-deformation limit of docs/particles-record.md (traction ``4 eta E . n`` on a
 rigid cylinder: ``D = Ca`` at 45 degrees), Jeffery's (1922) 2D rotation rate of a rigid
 ellipse, and the time integration of the general (tensorial, lab-frame) equations against
 the hand-reduced steady state.
