@@ -10,6 +10,15 @@ increments are solved for, added to the totals, the multiplier points move
 with them; stop at ``t_c = |u_inc| / |u_inc^0| <= tol``. Steady mode solves
 the fixed point directly in a few passes that move the points.
 
+The fixed point does not depend on the pseudo-time step, only the path to it
+does: a soft solid (a slender flap) contracts its increments by a fraction of
+a percent per step at the paper's ``dt``. While ``t_c`` keeps falling but by
+less than a factor :data:`SLOW_CONTRACTION` a step (geometric mean over
+:data:`GROWTH_WINDOW` steps at the same ``dt``), the step is multiplied by
+:data:`DT_GROWTH` (up to :data:`MAX_DT_FACTOR` times the given one), and the
+log says so. The paper's bar contracts by about 0.66 a step and never
+triggers it: its runs are unchanged.
+
 Physical time (free solids: a particle in shear): the pseudo-time *is* the
 time. The constraint is the paper's (solid velocity ``du / dt`` equals the
 fluid velocity at the multiplier points, which move with the solid), the
@@ -29,7 +38,18 @@ import numpy as np
 
 from fsi_dlm.engine.result import Result
 
-__all__ = ["MAX_HALVINGS", "advance", "krylov_rtol", "physical_time", "pseudo_time"]
+__all__ = [
+    "DT_GROWTH",
+    "GROWTH_WINDOW",
+    "MAX_DT_FACTOR",
+    "MAX_HALVINGS",
+    "SLOW_CONTRACTION",
+    "advance",
+    "krylov_rtol",
+    "physical_time",
+    "pseudo_time",
+    "slow_contraction",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -40,6 +60,15 @@ MAX_HALVINGS = 5
 #: error later; with 1e-10 resumed and uninterrupted runs ended 3e-10 apart, with 1e-12
 #: within the tests' 1e-10).
 TIME_RTOL = 1e-12
+
+#: Pseudo-time: a contraction of t_c per step above this (and below 1) is slow.
+SLOW_CONTRACTION = 0.9
+#: Pseudo-time: steps at one dt over which the contraction is measured before the step grows.
+GROWTH_WINDOW = 5
+#: Pseudo-time: the factor of each growth of the step.
+DT_GROWTH = 2.0
+#: Pseudo-time: the largest step, as a multiple of the given ``dt``.
+MAX_DT_FACTOR = 1.0e4
 
 
 def krylov_rtol(tc: float) -> float:
@@ -131,14 +160,34 @@ def _restore(solver, last_good) -> int | None:
     return step
 
 
+def slow_contraction(tcs: list[float], since: int) -> float | None:
+    """The mean contraction of t_c per step if it is slow, else None.
+
+    Args:
+        tcs: t_c of every step so far.
+        since: Steps taken before the current ``dt`` (its ratios alone count).
+
+    Returns:
+        ``(tcs[-1] / tcs[-1 - GROWTH_WINDOW]) ** (1 / GROWTH_WINDOW)`` when at least
+        ``GROWTH_WINDOW`` steps were taken at the current ``dt`` and it lies in
+        ``(SLOW_CONTRACTION, 1)``; None otherwise (too few steps, fast, or not falling).
+    """
+    at_dt = tcs[since:]
+    if len(at_dt) <= GROWTH_WINDOW or at_dt[-1 - GROWTH_WINDOW] <= 0.0:
+        return None
+    rate = (at_dt[-1] / at_dt[-1 - GROWTH_WINDOW]) ** (1.0 / GROWTH_WINDOW)
+    return float(rate) if SLOW_CONTRACTION < rate < 1.0 else None
+
+
 def pseudo_time(solver, on_step=None, state: dict | None = None) -> Result:
     """Pseudo-time stepping (or the steady passes) to convergence: the paper's loop.
 
     Args:
         solver: The :class:`fsi_dlm.engine.solver.DLMSolver`.
         on_step: Called after every step with ``(solver, step, tc)``.
-        state: Loop state from a checkpoint (``step``, ``tc``, ``ref_norm``)
-            to continue from; the totals must already be loaded.
+        state: Loop state from a checkpoint (``step``, ``tc``, ``ref_norm``, the
+            pseudo-time step ``dt`` and the step ``dt_grown_at`` it was last grown
+            at) to continue from; the totals must already be loaded.
 
     Returns:
         The outcome; on failure ``converged`` is False and ``reason`` says why.
@@ -154,6 +203,12 @@ def pseudo_time(solver, on_step=None, state: dict | None = None) -> Result:
     solver.ref_norm = ref_norm
     polymer = getattr(solver, "polymer", None)  # Oldroyd-B: its records name the pass
     last_good = None  # the state of the last pass that did not diverge: (step, arrays)
+    dt = float(state.get("dt") or p.dt) if state else p.dt
+    solver.dt_grown_at = int(state.get("dt_grown_at") or 0) if state else 0
+    solver.dt_growth = list(state.get("dt_growth") or []) if state else []
+    if dt != p.dt and not steady:
+        solver.set_dt(dt)
+    solver.dt_now = dt
     while step < p.max_steps:
         t0 = time.perf_counter()
         solver.update_coupling()
@@ -196,13 +251,41 @@ def pseudo_time(solver, on_step=None, state: dict | None = None) -> Result:
                 + (f" (the fields kept are those of {what} {kept})" if kept is not None else ""),
             )
         last_good = (step, _snapshot(solver))
+        if not steady:
+            dt = _grow_if_slow(solver, tcs, dt, p.dt * MAX_DT_FACTOR)
+    hint = "" if steady else ", or solve the steady state directly with --steady"
     return Result(
         False,
         step,
         tcs,
         f"not converged in max_steps = {p.max_steps} (last t_c = {tcs[-1]:.3e} > tol = "
-        f"{p.tol:g}); raise --max-steps, or raise --dt to take larger pseudo-time steps",
+        f"{p.tol:g}); raise --max-steps{'' if steady else ', raise --dt'}{hint}",
     )
+
+
+def _grow_if_slow(solver, tcs: list[float], dt: float, dt_max: float) -> float:
+    """The next pseudo-time step: ``dt``, or ``DT_GROWTH dt`` when t_c falls slowly.
+
+    Records each growth in ``solver.dt_growth`` (``[step, dt]``) and ``solver.dt_now``.
+    """
+    rate = slow_contraction(tcs, solver.dt_grown_at)
+    new = min(dt * DT_GROWTH, dt_max)
+    if rate is None or new <= dt:
+        return dt
+    step = len(tcs)
+    if solver.comm.rank == 0:
+        logger.info(
+            "pseudo-time: t_c falls by only %.4f a step over the last %d steps: dt %g -> %g",
+            rate,
+            GROWTH_WINDOW,
+            dt,
+            new,
+        )
+    solver.set_dt(new)
+    solver.dt_now = new
+    solver.dt_grown_at = step
+    solver.dt_growth.append([step, new])
+    return new
 
 
 def _solve_halving(solver, polymer, step: int, t: float, dt: float) -> tuple[float, str | None]:

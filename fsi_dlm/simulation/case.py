@@ -235,6 +235,8 @@ def _checkpoint_record(
         "ref_norm": solver.ref_norm,
         "t": getattr(solver, "t", None),
         "dt": getattr(solver, "dt_now", params.dt),
+        "dt_grown_at": getattr(solver, "dt_grown_at", 0),
+        "dt_growth": getattr(solver, "dt_growth", []),
         "particles": trackers.as_list() if trackers else None,
         "parameters": params.to_dict(),
         "periodic_shifts": periodic_shifts(solver),

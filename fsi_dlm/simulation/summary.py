@@ -57,6 +57,8 @@ def make_summary(solver: DLMSolver, result: Result, timings: Timings) -> dict[st
         "reason": result.reason,
         "steps": int(result.steps),
         "tc": [float(t) for t in result.tc],
+        # pseudo-time: [step, new dt] of each growth of the step (fsi_dlm.engine.loops)
+        "dt_growth": [[int(s), float(d)] for s, d in getattr(solver, "dt_growth", [])],
         "parameters": p.to_dict(),
         "dofs": solver.dofs(),
         "mpi_size": solver.comm.size,

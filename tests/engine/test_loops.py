@@ -1,0 +1,89 @@
+# The pseudo-time loop's growth of a slowly contracting step (fsi_dlm.engine.loops): the rule
+# itself on made-up t_c histories, then a soft flap in a lid-driven cavity (demos/flap_in_cavity.py)
+# that the paper's dt alone does not converge in max_steps, against its own --steady solution
+# (the fixed point does not depend on dt: the two must agree to the loop's tolerance), and the
+# paper's bar, whose default run takes no growth.
+
+import json
+from pathlib import Path
+
+from mpi4py import MPI
+
+import numpy as np
+import pytest
+
+from fsi_dlm.cli import main
+from fsi_dlm.engine.loops import GROWTH_WINDOW, SLOW_CONTRACTION, slow_contraction
+
+COMM = MPI.COMM_WORLD
+FLAP = Path(__file__).resolve().parents[2] / "demos" / "flap_in_cavity.py"
+
+
+def test_slow_contraction_rule():
+    slow = [0.97**k for k in range(GROWTH_WINDOW + 1)]
+    assert slow_contraction(slow, 0) == pytest.approx(0.97)
+    assert slow_contraction(slow[:-1], 0) is None  # too few steps at this dt
+    fast = [0.66**k for k in range(GROWTH_WINDOW + 1)]  # the paper's bar: about 0.66 a step
+    assert 0.66 < SLOW_CONTRACTION and slow_contraction(fast, 0) is None
+    rising = [1.01**k for k in range(GROWTH_WINDOW + 1)]
+    assert slow_contraction(rising, 0) is None
+    # only the steps at the current dt count: a growth at step 3 restarts the window
+    assert slow_contraction([1.0, 0.5, 0.25, *slow], 3) == pytest.approx(0.97)
+    assert slow_contraction([1.0, 0.5, 0.25, *slow[:-1]], 3) is None
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    path = tmp_path_factory.mktemp("loops") if COMM.rank == 0 else None
+    return Path(COMM.bcast(str(path) if path else None, root=0))
+
+
+def _run(folder: Path, name: str, *options: str, rc: int = 0) -> dict:
+    out = folder / name
+    argv = ["run", "--problem", str(FLAP), "--fluid", "20x20", "--solid", "1x10"]
+    assert main([*argv, *options, "--no-fields", "--quiet", "--output", str(out)]) == rc
+    return json.loads((out / "summary.json").read_text())
+
+
+def test_soft_flap_converges_by_growing_the_step(folder):
+    steady = _run(folder, "steady", "--steady")
+    pseudo = _run(folder, "pseudo")
+    assert steady["converged"] and pseudo["converged"]
+    assert steady["dt_growth"] == []
+    growth = pseudo["dt_growth"]
+    assert growth and growth[-1][1] > 10 * pseudo["parameters"]["dt"]
+    assert pseudo["steps"] < pseudo["parameters"]["max_steps"]
+    # at the paper's dt alone t_c falls by ~0.995 a step (its first steps): log(1e-5) /
+    # log(0.995) ~ 2000 steps, four times the default max_steps
+    tc = pseudo["tc"]
+    rate = (tc[GROWTH_WINDOW] / tc[0]) ** (1 / GROWTH_WINDOW)
+    assert np.log(pseudo["parameters"]["tol"]) / np.log(rate) > pseudo["parameters"]["max_steps"]
+    # a run stopped short says what to do, --steady included (exit 3: not converged)
+    short = _run(folder, "short", "--max-steps", "20", rc=3)
+    assert not short["converged"] and "--steady" in short["reason"]
+    # the same fixed point: the flap's side profile agrees to the loop's tolerance (1e-5 of
+    # the largest displacement, with a margin for the steady passes' own tolerance)
+    a, b = (np.array(s["solids"][0]["profile"]["du"]) for s in (pseudo, steady))
+    assert np.max(np.abs(a - b)) <= 1e-4 * np.max(np.abs(b))
+
+
+def test_paper_bar_takes_no_growth(folder):
+    out = folder / "bar"
+    argv = ["run", "--fluid", "20x20", "--solid", "2x10", "--no-fields", "--quiet"]
+    assert main([*argv, "--output", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["converged"] and summary["dt_growth"] == []
+
+
+def test_resumed_flap_keeps_its_grown_step(folder):
+    # the checkpoint holds dt and when it grew: a run stopped after 20 steps and resumed
+    # ends as the uninterrupted one (same steps and growths, the profile to the Krylov noise)
+    whole = _run(folder, "whole")
+    _run(folder, "resumed", "--max-steps", "20", rc=3)
+    out = folder / "resumed"
+    assert main(["run", "--resume", str(out), "--max-steps", "500", "--no-fields", "--quiet"]) == 0
+    resumed = json.loads((out / "summary.json").read_text())
+    assert resumed["resumed_from_step"] == 20
+    assert resumed["steps"] == whole["steps"] and resumed["dt_growth"] == whole["dt_growth"]
+    a, b = (np.array(s["solids"][0]["profile"]["du"]) for s in (resumed, whole))
+    assert np.max(np.abs(a - b)) <= 1e-8 * np.max(np.abs(b))
