@@ -12,12 +12,14 @@ the fixed point directly in a few passes that move the points.
 
 The fixed point does not depend on the pseudo-time step, only the path to it
 does: a soft solid (a slender flap) contracts its increments by a fraction of
-a percent per step at the paper's ``dt``. While ``t_c`` keeps falling but by
-less than a factor :data:`SLOW_CONTRACTION` a step (geometric mean over
-:data:`GROWTH_WINDOW` steps at the same ``dt``), the step is multiplied by
+a percent per step at the paper's ``dt``. While ``t_c`` keeps falling, but so
+slowly (its geometric mean contraction over :data:`GROWTH_WINDOW` steps at
+one ``dt``) that reaching ``tol`` at that rate would take the run past
+:data:`BUDGET_FRACTION` of ``max_steps``, the step is multiplied by
 :data:`DT_GROWTH` (up to :data:`MAX_DT_FACTOR` times the given one), and the
-log says so. The paper's bar contracts by about 0.66 a step and never
-triggers it: its runs are unchanged.
+log says so. A run that fits in its budget keeps its ``dt``: the paper's bar
+(about 0.66 a step at ``dt = 1e-3``, 27 steps; 206 steps at ``dt = 1e-4``)
+never triggers it, so its runs and the paper's dt study are unchanged.
 
 Physical time (free solids: a particle in shear): the pseudo-time *is* the
 time. The constraint is the paper's (solid velocity ``du / dt`` equals the
@@ -39,11 +41,11 @@ import numpy as np
 from fsi_dlm.engine.result import Result
 
 __all__ = [
+    "BUDGET_FRACTION",
     "DT_GROWTH",
     "GROWTH_WINDOW",
     "MAX_DT_FACTOR",
     "MAX_HALVINGS",
-    "SLOW_CONTRACTION",
     "advance",
     "krylov_rtol",
     "physical_time",
@@ -61,8 +63,9 @@ MAX_HALVINGS = 5
 #: within the tests' 1e-10).
 TIME_RTOL = 1e-12
 
-#: Pseudo-time: a contraction of t_c per step above this (and below 1) is slow.
-SLOW_CONTRACTION = 0.9
+#: Pseudo-time: the step grows while the steps projected to reach ``tol`` would take the
+#: run past this fraction of ``max_steps``.
+BUDGET_FRACTION = 0.5
 #: Pseudo-time: steps at one dt over which the contraction is measured before the step grows.
 GROWTH_WINDOW = 5
 #: Pseudo-time: the factor of each growth of the step.
@@ -160,23 +163,29 @@ def _restore(solver, last_good) -> int | None:
     return step
 
 
-def slow_contraction(tcs: list[float], since: int) -> float | None:
-    """The mean contraction of t_c per step if it is slow, else None.
+def slow_contraction(tcs: list[float], since: int, tol: float, max_steps: int) -> float | None:
+    """The mean contraction of t_c per step if it is too slow for the step budget, else None.
 
     Args:
         tcs: t_c of every step so far.
         since: Steps taken before the current ``dt`` (its ratios alone count).
+        tol: The loop's tolerance on t_c.
+        max_steps: The loop's step budget.
 
     Returns:
-        ``(tcs[-1] / tcs[-1 - GROWTH_WINDOW]) ** (1 / GROWTH_WINDOW)`` when at least
-        ``GROWTH_WINDOW`` steps were taken at the current ``dt`` and it lies in
-        ``(SLOW_CONTRACTION, 1)``; None otherwise (too few steps, fast, or not falling).
+        ``rate = (tcs[-1] / tcs[-1 - GROWTH_WINDOW]) ** (1 / GROWTH_WINDOW)`` when at
+        least ``GROWTH_WINDOW`` steps were taken at the current ``dt``, t_c falls
+        (``rate < 1``), and at that rate ``tol`` is reached only after
+        ``BUDGET_FRACTION * max_steps`` steps in all; None otherwise.
     """
     at_dt = tcs[since:]
-    if len(at_dt) <= GROWTH_WINDOW or at_dt[-1 - GROWTH_WINDOW] <= 0.0:
+    if len(at_dt) <= GROWTH_WINDOW or at_dt[-1 - GROWTH_WINDOW] <= 0.0 or at_dt[-1] <= tol:
         return None
     rate = (at_dt[-1] / at_dt[-1 - GROWTH_WINDOW]) ** (1.0 / GROWTH_WINDOW)
-    return float(rate) if SLOW_CONTRACTION < rate < 1.0 else None
+    if not 0.0 < rate < 1.0:
+        return None
+    projected = len(tcs) + math.log(tol / at_dt[-1]) / math.log(rate)
+    return float(rate) if projected > BUDGET_FRACTION * max_steps else None
 
 
 def pseudo_time(solver, on_step=None, state: dict | None = None) -> Result:
@@ -268,16 +277,19 @@ def _grow_if_slow(solver, tcs: list[float], dt: float, dt_max: float) -> float:
 
     Records each growth in ``solver.dt_growth`` (``[step, dt]``) and ``solver.dt_now``.
     """
-    rate = slow_contraction(tcs, solver.dt_grown_at)
+    p = solver.params
+    rate = slow_contraction(tcs, solver.dt_grown_at, p.tol, p.max_steps)
     new = min(dt * DT_GROWTH, dt_max)
     if rate is None or new <= dt:
         return dt
     step = len(tcs)
     if solver.comm.rank == 0:
         logger.info(
-            "pseudo-time: t_c falls by only %.4f a step over the last %d steps: dt %g -> %g",
+            "pseudo-time: t_c falls by only %.4f a step over the last %d steps (too slow for "
+            "max_steps = %d): dt %g -> %g",
             rate,
             GROWTH_WINDOW,
+            p.max_steps,
             dt,
             new,
         )

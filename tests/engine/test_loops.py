@@ -1,4 +1,4 @@
-# The pseudo-time loop's growth of a slowly contracting step (fsi_dlm.engine.loops): the rule
+# The pseudo-time loop's growth of a step too slow for its budget (fsi_dlm.engine.loops): the rule
 # itself on made-up t_c histories, then a soft flap in a lid-driven cavity (demos/flap_in_cavity.py)
 # that the paper's dt alone does not converge in max_steps, against its own --steady solution
 # (the fixed point does not depend on dt: the two must agree to the loop's tolerance), and the
@@ -13,23 +13,31 @@ import numpy as np
 import pytest
 
 from fsi_dlm.cli import main
-from fsi_dlm.engine.loops import GROWTH_WINDOW, SLOW_CONTRACTION, slow_contraction
+from fsi_dlm.engine.loops import BUDGET_FRACTION, GROWTH_WINDOW, slow_contraction
 
 COMM = MPI.COMM_WORLD
 FLAP = Path(__file__).resolve().parents[2] / "demos" / "flap_in_cavity.py"
 
 
+def _history(rate: float, steps: int = GROWTH_WINDOW + 1) -> list[float]:
+    return [rate**k for k in range(steps)]
+
+
 def test_slow_contraction_rule():
-    slow = [0.97**k for k in range(GROWTH_WINDOW + 1)]
-    assert slow_contraction(slow, 0) == pytest.approx(0.97)
-    assert slow_contraction(slow[:-1], 0) is None  # too few steps at this dt
-    fast = [0.66**k for k in range(GROWTH_WINDOW + 1)]  # the paper's bar: about 0.66 a step
-    assert 0.66 < SLOW_CONTRACTION and slow_contraction(fast, 0) is None
-    rising = [1.01**k for k in range(GROWTH_WINDOW + 1)]
-    assert slow_contraction(rising, 0) is None
+    tol, budget = 1e-5, 500
+    # 0.97 a step: log(1e-5) / log(0.97) = 378 steps in all, past half of 500
+    assert slow_contraction(_history(0.97), 0, tol, budget) == pytest.approx(0.97)
+    assert np.log(tol) / np.log(0.97) > BUDGET_FRACTION * budget
+    assert slow_contraction(_history(0.97), 0, tol, 1000) is None  # it fits in 1000 steps
+    assert slow_contraction(_history(0.97)[:-1], 0, tol, budget) is None  # too few steps
+    # the paper's bar: about 0.66 a step at dt = 1e-3 and 0.946 at dt = 1e-4 (206 steps):
+    # both fit in half of the default 500 steps, so neither grows
+    assert slow_contraction(_history(0.66), 0, tol, budget) is None
+    assert slow_contraction(_history(0.946), 0, tol, budget) is None
+    assert slow_contraction(_history(1.01), 0, tol, budget) is None  # not falling
     # only the steps at the current dt count: a growth at step 3 restarts the window
-    assert slow_contraction([1.0, 0.5, 0.25, *slow], 3) == pytest.approx(0.97)
-    assert slow_contraction([1.0, 0.5, 0.25, *slow[:-1]], 3) is None
+    assert slow_contraction([1.0, 0.5, 0.25, *_history(0.97)], 3, tol, budget) is not None
+    assert slow_contraction([1.0, 0.5, 0.25, *_history(0.97)[:-1]], 3, tol, budget) is None
 
 
 @pytest.fixture(scope="module")
