@@ -87,7 +87,7 @@ def load_reference(
             )
         ref = bodyfitted_base()
         return {
-            "source": "shipped fsi_dlm/data/bodyfitted_base.json",
+            "source": "shipped fsi_dlm/reference/data/bodyfitted_base.json",
             "cells_per_unit": int(ref["grid_cells_per_unit_length"]),
             "y": list(ref["y"]),
             "du": list(ref["du"]),
