@@ -265,6 +265,11 @@ class BlockSystem:
         return self._parts[group]
 
     @property
+    def solves(self) -> int:
+        """Successful solves so far."""
+        return self._solves
+
+    @property
     def groups(self) -> list[str]:
         """The names of the coupling groups set so far."""
         return list(self._C)

@@ -211,6 +211,7 @@ class NewtonSolve:
             self._assemble_iterate(nonlinear, False)
             groups = {g: lin.coupling_parts(g) for g in lin.groups}
             sol = sc.solids(groups, lin.b)
+            self.schur_solves += 1
             if not np.all(np.isfinite(sol)):
                 raise SolverError(
                     "the solution contains NaN or Inf: the system is (nearly) singular or a "

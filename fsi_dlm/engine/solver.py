@@ -145,6 +145,7 @@ class DLMSolver(StepSystem, NewtonSolve):
         self.newton_iterations = 0
         self.schur = None  # a fsi_dlm.engine.schur.FluidSchur in physical time, where eligible
         self._fluid_factorisations = 0  # the Schur path's
+        self.schur_solves = 0  # the Schur path's linear solves (one per Newton iterate)
         self._last_increments = None  # (dt, {solid: du}) of the last physical-time step
         #: The Oldroyd-B polymer stress (:class:`fsi_dlm.physics.polymer.PolymerStress`) of a
         #: problem run with ``fluid_model = oldroyd-b``, else None (Newtonian).
@@ -166,6 +167,11 @@ class DLMSolver(StepSystem, NewtonSolve):
     def factorisations(self) -> int:
         """Factorisations so far (with the fluid's of the Schur path)."""
         return self.linear.factorisations + self._fluid_factorisations
+
+    @property
+    def linear_solves(self) -> int:
+        """Linear solves so far: of the whole system, and on the Schur path."""
+        return self.linear.solves + self.schur_solves
 
     @property
     def krylov_iterations(self) -> int:

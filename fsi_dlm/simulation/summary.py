@@ -13,7 +13,10 @@ names one), the channel-bar keys of the first solid (``top_left``,
 record (:func:`polymer_summary`).
 """
 
+import resource
 from typing import Any
+
+from mpi4py import MPI
 
 import dolfinx
 from fsi_dlm import __version__
@@ -22,11 +25,20 @@ from fsi_dlm.engine.result import Result
 from fsi_dlm.engine.solver import DLMSolver
 from fsi_dlm.timing import Timings
 
-__all__ = ["HISTORY", "make_summary", "polymer_summary"]
+__all__ = ["HISTORY", "make_summary", "peak_memory_mb", "polymer_summary"]
 
 
 #: The last this many pass (step) changes t_c in ``summary.json``'s ``residual_history``.
 HISTORY = 10
+
+
+def peak_memory_mb(comm) -> float:
+    """The largest resident set size of the run so far over the processes, in MB (Linux).
+
+    Note:
+        Collective.
+    """
+    return comm.allreduce(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, op=MPI.MAX) / 1024.0
 
 
 def make_summary(solver: DLMSolver, result: Result, timings: Timings) -> dict[str, Any]:
@@ -67,6 +79,11 @@ def make_summary(solver: DLMSolver, result: Result, timings: Timings) -> dict[st
             "strategy": p.solver,
             "factorisations": solver.factorisations,
             "krylov_iterations": solver.krylov_iterations,
+            # iterations per solve is krylov_iterations / linear_solves
+            "linear_solves": solver.linear_solves,
+            # the preconditioner's set-up: the MUMPS factorisations, in seconds
+            "setup_s": timings.as_dict().get("factorisation", 0.0),
+            "peak_memory_mb": peak_memory_mb(solver.comm),
         },
         "top_left": top,
         "force_on_bar": solids[0]["force"] if solids else None,
