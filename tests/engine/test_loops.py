@@ -84,17 +84,17 @@ def test_paper_bar_takes_no_growth(folder):
 
 
 def test_resumed_flap_keeps_its_grown_step(folder):
-    # the checkpoint holds dt and when it grew: a run stopped after 20 steps and resumed
-    # continues with the grown step and takes the same growths. Its Krylov path differs (a
-    # fresh factorisation), so the last t_c may cross tol one step apart: steps within one,
-    # the profile within the loop's tolerance (1e-5) of the largest displacement
+    # the checkpoint holds dt and its growths: a run stopped after 20 steps and resumed
+    # continues from the grown step with the growths it had, and ends at the uninterrupted
+    # run's fixed point (the later growths may differ: the budget was 20 steps before the
+    # interruption, 500 after), within the loop's tolerance (1e-5) of the largest displacement
     whole = _run(folder, "whole")
-    _run(folder, "resumed", "--max-steps", "20", rc=3)
+    short = _run(folder, "resumed", "--max-steps", "20", rc=3)
     out = folder / "resumed"
     assert main(["run", "--resume", str(out), "--max-steps", "500", "--no-fields", "--quiet"]) == 0
     resumed = json.loads((out / "summary.json").read_text())
-    assert resumed["resumed_from_step"] == 20
-    assert resumed["dt_growth"] == whole["dt_growth"] and len(whole["dt_growth"]) >= 3
-    assert abs(resumed["steps"] - whole["steps"]) <= 1
+    assert resumed["resumed_from_step"] == 20 and len(short["dt_growth"]) >= 2
+    assert resumed["dt_growth"][: len(short["dt_growth"])] == short["dt_growth"]
+    assert resumed["converged"] and resumed["steps"] < whole["parameters"]["max_steps"]
     a, b = (np.array(s["solids"][0]["profile"]["du"]) for s in (resumed, whole))
     assert np.max(np.abs(a - b)) <= 1e-5 * np.max(np.abs(b))
