@@ -17,9 +17,10 @@ Usage (from the repository root)::
     .venv/bin/python benchmarks/channel_bar_cases.py --np 2 --out before_np2.json
     .venv/bin/python benchmarks/channel_bar_cases.py --compare before.json after.json
 
-``--compare`` prints the largest difference of the left side (displacements
-and positions) over the cases, relative to the largest displacement of each
-case, and fails (exit 1) above ``--tol`` (1e-12) or on a different step count.
+``--compare`` prints the largest difference of the left side over the cases,
+each field (positions, displacements, strains) relative to its own largest
+magnitude, and fails (exit 1) above ``--tol`` (1e-12) or on a different step
+count.
 """
 
 from __future__ import annotations
@@ -77,22 +78,25 @@ def run_all(np_: int) -> dict[str, dict]:
 
 
 def compare(a: dict, b: dict, tol: float) -> int:
-    """Print the worst relative left-side difference; 1 when above ``tol`` or steps differ."""
+    """Print the worst relative left-side difference; 1 when above ``tol`` or steps differ.
+
+    Each field of the left side (``y``, ``ux``, ``uy``, ``du``, ``eps11``, ``eps22``) is
+    compared relative to its own largest magnitude in ``a``; a case's difference is the worst
+    over its fields.
+    """
     worst, bad = 0.0, False
     for name in a:
         la, lb = a[name]["left_side"], b[name]["left_side"]
-        scale = (
-            max(max(abs(v) for v in la.get(k, [0.0]) or [0.0]) for k in la if k not in ("y",))
-            or 1.0
-        )
-        diff = 0.0
-        for key in la:
-            if len(la[key]) != len(lb[key]):
-                print(f"{name}: {key} has {len(la[key])} vs {len(lb[key])} entries")
+        rel = 0.0
+        for key, xa in la.items():
+            xb = lb[key]
+            if len(xa) != len(xb):
+                print(f"{name}: {key} has {len(xa)} vs {len(xb)} entries")
                 bad = True
                 continue
-            diff = max([diff, *(abs(x - y) for x, y in zip(la[key], lb[key], strict=True))])
-        rel = diff / scale
+            scale = max((abs(x) for x in xa), default=0.0) or 1.0
+            diff = max((abs(x - y) for x, y in zip(xa, xb, strict=True)), default=0.0)
+            rel = max(rel, diff / scale)
         same_steps = a[name]["steps"] == b[name]["steps"]
         bad |= not same_steps or rel > tol
         worst = max(worst, rel)

@@ -19,7 +19,7 @@ import sys
 
 from mpi4py import MPI
 
-from fsi_dlm.errors import ConfigError
+from fsi_dlm.errors import ConfigError, ConfigErrorParser
 from fsi_dlm.io.files import cannot_create
 
 __all__ = ["COMMANDS", "main"]
@@ -47,17 +47,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
-class _Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are ConfigErrors (one line, exit 2)."""
-
-    def error(self, message: str) -> None:
-        raise ConfigError(f"{self.prog}: {message}")
-
-
 def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     """The parser with every command's options (a problem's own options from ``argv``)."""
-    parser = _Parser(prog="fsi_dlm", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    parser = ConfigErrorParser(prog="fsi_dlm", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=ConfigErrorParser)
     for name, (module, help_) in COMMANDS.items():
         p = sub.add_parser(
             name,

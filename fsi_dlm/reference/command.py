@@ -18,7 +18,7 @@ from pathlib import Path
 
 from mpi4py import MPI
 
-from fsi_dlm.errors import ConfigError
+from fsi_dlm.errors import ConfigError, ConfigErrorParser
 from fsi_dlm.problems.parameters import Parameters
 from fsi_dlm.reference.channel_bar import (
     PARAMETER_OPTIONS,
@@ -164,11 +164,6 @@ def run(argv: list[str]) -> int:
     Raises:
         ConfigError: A bad value in ``argv``.
     """
-
-    class _Parser(argparse.ArgumentParser):
-        def error(self, message: str) -> None:
-            raise ConfigError(f"{self.prog}: {message}")
-
-    parser = _Parser(prog="fsi_dlm reference")
+    parser = ConfigErrorParser(prog="fsi_dlm reference")
     add_arguments(parser)
     return main(parser.parse_args(argv))

@@ -61,7 +61,7 @@ from mpi4py import MPI
 
 import numpy as np
 
-from fsi_dlm.errors import ConfigError
+from fsi_dlm.errors import ConfigError, ConfigErrorParser
 from fsi_dlm.reference import cylinder
 from fsi_dlm.reference.bodyfitted import solve
 from fsi_dlm.reference.mesh import size_of
@@ -225,11 +225,6 @@ def _orbit(
 
 
 # -- the command ----------------------------------------------------------------------------
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:
-        raise ConfigError(f"{self.prog}: {message}")
-
-
 def add_problem_options(parser: argparse.ArgumentParser, module: Any = None) -> None:
     """The options after ``--problem NAME``: the problem's parameters and the mesh sizes.
 
@@ -367,7 +362,7 @@ def _parse(args: argparse.Namespace, legacy: list[str], comm: MPI.Comm) -> tuple
             "the problem's own options after --problem NAME"
         )
     module = problems.load(words[0])
-    parser = _Parser(prog=f"fsi_dlm reference --problem {words[0]}", allow_abbrev=False)
+    parser = ConfigErrorParser(prog=f"fsi_dlm reference --problem {words[0]}", allow_abbrev=False)
     add_problem_options(parser, module)
     ns = parser.parse_args(words[1:])
     quiet = getattr(ns, "quiet", args.quiet)
